@@ -10,14 +10,12 @@ __all__ = ["serve"]
 def serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from solver import solve
+    from solver import warm_up
 
     from ._app import create_app
     from ._viser import SceneView
 
-    # load the compiled kernel now, so the first request does not pay for it
-    solve({"joints": [{"id": "A", "x": 0, "y": 0, "ground": "fixed"}, {"id": "B", "x": 1, "y": 0}],
-           "links": [{"id": "L", "start": "A", "end": "B", "EI": 1}], "loads": [{"joint": "B", "Fy": 0.1}]})
+    warm_up()  # load the compiled kernels now, so the first request does not pay for them
     scene = None
     if not args.no_viser:
         scene = SceneView(host=args.host, port=args.viser_port or args.port + 1)

@@ -116,20 +116,9 @@ def arclength_sweep(spec_in: Spec | dict | str, *, field: str, stop: float, step
     while len(frames) < limit:
         yk, tk = y.copy(), t.copy()
 
-        def evaluate(yy: np.ndarray, jac: bool, yk: np.ndarray = yk, tk: np.ndarray = tk, ds: float = ds):
-            G, J, ok = prob.residual_jacobian(yy[:-1], 1.0, w0 + yy[-1] * dw, jac)
-            Ga = np.concatenate([G, [float(tk @ (yy - yk)) - ds]])
-            if not jac:
-                return Ga, None, ok
-            assert J is not None
-            Ja = np.zeros((prob.n + 1, prob.n + 1))
-            Ja[:-1, :-1] = J
-            Ja[:-1, -1] = g_lam
-            Ja[-1] = tk
-            return Ga, Ja, ok
-
         yp = yk + ds * tk
-        r = iterate(method, evaluate, yp, mask, RESIDUAL_TOL, CONT_MAX_ITER)
+        system = prob.system(1.0, w0, direction=dw, border=(tk, yk, ds))
+        r = iterate(method, system, yp, RESIDUAL_TOL, CONT_MAX_ITER)
         jumped = r.converged and (
             float(np.linalg.norm(r.z - yp)) > CORRECTOR_FRACTION * ds
             or _angle_jump(prob, yk[:-1], r.z[:-1], mask[:-1]) > MAX_TURN)

@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 from scipy.integrate import DOP853, RK45
 
-__all__ = ["Tableau", "INTEGRATORS", "flow_segments", "MODE_FORWARD", "MODE_INVERSE"]
+__all__ = ["Tableau", "INTEGRATORS", "flow_segments", "flow_segments_opt", "MODE_FORWARD", "MODE_INVERSE"]
 
 MODE_FORWARD = 0
 MODE_INVERSE = 1
@@ -110,47 +110,139 @@ def _shear(h: float, v: float, psi: float, s: float) -> tuple[float, float, floa
 
 
 @njit(cache=True)
-def _rhs(mode: int, ell: float, flex: float, s: float, h: float, v: float, y: np.ndarray,
-         a0: float, a1: float, a2: float, f: np.ndarray, jy: np.ndarray, jp: np.ndarray) -> None:
-    """Right-hand side f(4), state Jacobian jy(4,4) and parameter Jacobian jp(4,2)."""
-    jy[:, :] = 0.0
-    jp[:, :] = 0.0
-    if mode == MODE_FORWARD:
-        g, tpsi, th_h, th_v = _shear(h, v, y[0], s)
-        th = y[0] + g
-    else:
-        g, tpsi, th_h, th_v = _shear(h, v, a2, s)
-        th = a2 + g
-        tpsi = 0.0
-    c = math.cos(th)
-    sn = math.sin(th)
-    dm_dth = ell * (h * c + v * sn)
-    k = flex * a1
-    m = y[1]
-    f[1] = ell * (h * sn - v * c)
-    jp[1, 0] = ell * sn + dm_dth * th_h
-    jp[1, 1] = -ell * c + dm_dth * th_v
-    if mode == MODE_FORWARD:
-        f[0] = a0 + k * m
-        jy[0, 1] = k
-        jy[1, 0] = dm_dth * tpsi
-        f[2] = ell * c
-        f[3] = ell * sn
-        jy[2, 0] = -ell * sn * tpsi
-        jy[3, 0] = ell * c * tpsi
-        jp[2, 0] = -ell * sn * th_h
-        jp[2, 1] = -ell * sn * th_v
-        jp[3, 0] = ell * c * th_h
-        jp[3, 1] = ell * c * th_v
-    else:
-        f[0] = a0 - k * m
-        jy[0, 1] = -k
-        ce = math.cos(y[0])
-        se = math.sin(y[0])
-        f[2] = ell * ce
-        f[3] = ell * se
-        jy[2, 0] = -ell * se
-        jy[3, 0] = ell * ce
+def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.ndarray, nsteps: np.ndarray,
+                  A: np.ndarray, b: np.ndarray, record: bool, sens: bool, y1: np.ndarray, S_out: np.ndarray,
+                  path: np.ndarray) -> bool:
+    """Integrate segment ``k`` into ``y1[k]`` (and ``S_out[k]`` when ``sens``); returns finiteness.
+
+    The right-hand side depends on the state only through the angle and the
+    moment, so stage values are formed for those two only, and the only
+    sensitivities that change are those to ``psi0, m0, h, v`` (``x0, y0`` enter
+    additively).  With ``th = psi + gamma`` and ``dth = d th / d(psi, h, v)``::
+
+        forward  f = (eta' + k m,  L (h sin th - v cos th),  L cos th,  L sin th),  k = (L/EI0) I0/I(u)
+        inverse  f = (psi' - k m,  L (h sin th - v cos th),  L cos eta, L sin eta), th from the known psi
+        J_y f    nonzero only in column 0 (angle) and at (0, 1) = +-k
+    """
+    ns = b.shape[0]
+    kq = np.empty((ns, 4))
+    ks = np.empty((ns, 4, 4))  # stage sensitivities, columns psi0, m0, h, v
+    ss0 = np.empty(4)
+    ss1 = np.empty(4)
+    ell = par[k, 0]
+    flex = par[k, 1]
+    shear = par[k, 2]
+    inverse = int(par[k, 3]) == MODE_INVERSE
+    n = nsteps[k]
+    step = par[k, 4] / n
+    hA = step * A
+    hh = hv[k, 0]
+    vv = hv[k, 1]
+    y = y0[k].copy()
+    S = np.zeros((4, 4))  # d(y) / d(psi0, m0, h, v)
+    S[0, 0] = 1.0
+    S[1, 1] = 1.0
+    if record:
+        path[k, 0] = y
+    for j in range(n):
+        for st in range(ns):
+            p = y[0]
+            m = y[1]
+            for q in range(st):
+                p += hA[st, q] * kq[q, 0]
+                m += hA[st, q] * kq[q, 1]
+            a0 = aux[k, j, st, 0]
+            kk = flex * aux[k, j, st, 1]
+            base = aux[k, j, st, 2] if inverse else p
+            if shear > 0.0:
+                g, t_psi, t_h, t_v = _shear(hh, vv, base, shear)
+            else:
+                g, t_psi, t_h, t_v = 0.0, 1.0, 0.0, 0.0
+            th = base + g
+            c = math.cos(th)
+            sn = math.sin(th)
+            kq[st, 1] = ell * (hh * sn - vv * c)
+            if inverse:
+                kq[st, 0] = a0 - kk * m
+                kq[st, 2] = ell * math.cos(p)
+                kq[st, 3] = ell * math.sin(p)
+            else:
+                kq[st, 0] = a0 + kk * m
+                kq[st, 2] = ell * c
+                kq[st, 3] = ell * sn
+            if sens:
+                for q4 in range(4):
+                    a_ = S[0, q4]
+                    b_ = S[1, q4]
+                    for q in range(st):
+                        a_ += hA[st, q] * ks[q, 0, q4]
+                        b_ += hA[st, q] * ks[q, 1, q4]
+                    ss0[q4] = a_
+                    ss1[q4] = b_
+                dm = ell * (hh * c + vv * sn)  # d m' / d th
+                if inverse:
+                    j10, j20, j30, k01 = 0.0, -ell * math.sin(p), ell * math.cos(p), -kk
+                    j2h = j2v = j3h = j3v = 0.0
+                else:
+                    j10, j20, j30, k01 = dm * t_psi, -ell * sn * t_psi, ell * c * t_psi, kk
+                    j2h, j2v, j3h, j3v = -ell * sn * t_h, -ell * sn * t_v, ell * c * t_h, ell * c * t_v
+                for q4 in range(4):
+                    ks[st, 0, q4] = k01 * ss1[q4]
+                    ks[st, 1, q4] = j10 * ss0[q4]
+                    ks[st, 2, q4] = j20 * ss0[q4]
+                    ks[st, 3, q4] = j30 * ss0[q4]
+                ks[st, 1, 2] += ell * sn + dm * t_h
+                ks[st, 1, 3] += -ell * c + dm * t_v
+                ks[st, 2, 2] += j2h
+                ks[st, 2, 3] += j2v
+                ks[st, 3, 2] += j3h
+                ks[st, 3, 3] += j3v
+        for i in range(4):
+            acc = 0.0
+            for st in range(ns):
+                acc += b[st] * kq[st, i]
+            y[i] += step * acc
+            if sens:
+                for q4 in range(4):
+                    acc2 = 0.0
+                    for st in range(ns):
+                        acc2 += b[st] * ks[st, i, q4]
+                    S[i, q4] += step * acc2
+        if record:
+            path[k, j + 1] = y
+    finite = True
+    for i in range(4):
+        y1[k, i] = y[i]
+        if not math.isfinite(y[i]):
+            finite = False
+    if sens:
+        for i in range(4):
+            S_out[k, i, 0] = S[i, 0]
+            S_out[k, i, 1] = S[i, 1]
+            S_out[k, i, 2] = 1.0 if i == 2 else 0.0
+            S_out[k, i, 3] = 1.0 if i == 3 else 0.0
+            S_out[k, i, 4] = S[i, 2]
+            S_out[k, i, 5] = S[i, 3]
+            for q4 in range(4):
+                if not math.isfinite(S[i, q4]):
+                    finite = False
+    return finite
+
+
+@njit(cache=True)
+def flow_segments_opt(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.ndarray, nsteps: np.ndarray,
+                      A: np.ndarray, b: np.ndarray, record: bool, sens: bool
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`flow_segments` with the sensitivities optional (``S`` is zero when ``sens`` is False)."""
+    nseg = y0.shape[0]
+    nmax = aux.shape[1]
+    y1 = np.empty((nseg, 4))
+    S = np.zeros((nseg, 4, 6))
+    path = np.zeros((nseg, nmax + 1 if record else 1, 4))
+    ok = np.ones(nseg, dtype=np.bool_)
+    for k in range(nseg):
+        ok[k] = _flow_segment(k, par, y0, hv, aux, nsteps, A, b, record, sens, y1, S, path)
+    return y1, S, path, ok
 
 
 @njit(cache=True)
@@ -189,78 +281,4 @@ def flow_segments(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.ndarr
     ok : ndarray of bool, shape (K,)
         False where the integration produced non-finite numbers.
     """
-    nseg = y0.shape[0]
-    ns = b.shape[0]
-    nmax = aux.shape[1]
-    y1 = np.empty((nseg, 4))
-    sens = np.empty((nseg, 4, 6))
-    path = np.zeros((nseg, nmax + 1 if record else 1, 4))
-    ok = np.ones(nseg, dtype=np.bool_)
-    kq = np.empty((ns, 4))
-    ks = np.empty((ns, 4, 6))
-    ys = np.empty(4)
-    ss = np.empty((4, 6))
-    f = np.empty(4)
-    jy = np.empty((4, 4))
-    jp = np.empty((4, 2))
-    for k in range(nseg):
-        ell = par[k, 0]
-        flex = par[k, 1]
-        shear = par[k, 2]
-        mode = int(par[k, 3])
-        n = nsteps[k]
-        step = par[k, 4] / n
-        hh = hv[k, 0]
-        vv = hv[k, 1]
-        y = y0[k].copy()
-        S = np.zeros((4, 6))
-        for i in range(4):
-            S[i, i] = 1.0
-        if record:
-            path[k, 0] = y
-        for j in range(n):
-            for st in range(ns):
-                for i in range(4):
-                    acc = y[i]
-                    for q in range(st):
-                        acc += step * A[st, q] * kq[q, i]
-                    ys[i] = acc
-                    for c in range(6):
-                        acc2 = S[i, c]
-                        for q in range(st):
-                            acc2 += step * A[st, q] * ks[q, i, c]
-                        ss[i, c] = acc2
-                _rhs(mode, ell, flex, shear, hh, vv, ys, aux[k, j, st, 0], aux[k, j, st, 1],
-                     aux[k, j, st, 2], f, jy, jp)
-                for i in range(4):
-                    kq[st, i] = f[i]
-                    for c in range(6):
-                        acc3 = 0.0
-                        for q in range(4):
-                            acc3 += jy[i, q] * ss[q, c]
-                        if c >= 4:
-                            acc3 += jp[i, c - 4]
-                        ks[st, i, c] = acc3
-            for i in range(4):
-                acc = 0.0
-                for st in range(ns):
-                    acc += b[st] * kq[st, i]
-                y[i] += step * acc
-                for c in range(6):
-                    acc2 = 0.0
-                    for st in range(ns):
-                        acc2 += b[st] * ks[st, i, c]
-                    S[i, c] += step * acc2
-            if record:
-                path[k, j + 1] = y
-        finite = True
-        for i in range(4):
-            if not math.isfinite(y[i]):
-                finite = False
-            for c in range(6):
-                if not math.isfinite(S[i, c]):
-                    finite = False
-        ok[k] = finite
-        y1[k] = y
-        sens[k] = S
-    return y1, sens, path, ok
+    return flow_segments_opt(par, y0, hv, aux, nsteps, A, b, record, True)

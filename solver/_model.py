@@ -157,6 +157,7 @@ class Model:
     inverse: bool
     warnings: list[str]
     problems: dict = field(default_factory=dict)  # shooting problems by discretization (cache)
+    static: dict = field(default_factory=dict)    # per-model derived data computed once (cache)
 
     @property
     def F_ref(self) -> float:

@@ -25,21 +25,25 @@ beyond :data:`DENSE_LIMIT`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse
 import scipy.sparse.linalg
+from numba import njit
 
-from ._kernel import MODE_FORWARD, MODE_INVERSE, Tableau, flow_segments
+from ._kernel import MODE_FORWARD, MODE_INVERSE, Tableau, _flow_segment
 from ._model import N_E, Model
 from ._shapes import gauss_legendre_panels
 
-__all__ = ["Discretization", "Problem", "DENSE_LIMIT", "solve_linear"]
+__all__ = ["Discretization", "Problem", "System", "Samples", "DENSE_LIMIT", "solve_linear", "maxabs", "maxabs_masked"]
 
 DENSE_LIMIT = 400
 SINGULAR_GROWTH = 1e12  # |x| / (1 + |rhs|) beyond this means a singular Jacobian
 MAX_STEPS = 4000
+ZERO_LOAD_RESIDUAL = 1e-13  # the undeformed state counts as the zero-load equilibrium below this residual
 FLOW_MEMO = 4  # recent flows kept per problem (line search, step checks and results reuse them)
 
 
@@ -71,6 +75,26 @@ class Discretization:
         return Discretization(self.segments, self.steps, shear, self.tableau)
 
 
+@dataclass(frozen=True)
+class System:
+    """A problem at given loads, as the compiled iteration takes it.
+
+    ``flow``/``asm`` are the problem's compiled-argument tuples, ``load_base``
+    (nr,) is ``lam B_L w``, ``load_dir`` (nr,) the load direction of a bordered
+    (arc-length) system, ``border = (active, t, y_k, ds)`` its extra row, and
+    ``angle_mask`` the angle unknowns (bool, length of the unknown vector)."""
+
+    flow: tuple
+    asm: tuple
+    load_base: np.ndarray
+    load_dir: np.ndarray
+    border: tuple
+    angle_mask: np.ndarray
+
+
+_NO_BORDER = (False, np.zeros(0), np.zeros(0), 0.0)
+
+
 def _angle_positions(angle_fn, u: np.ndarray, start: complex, length: float) -> np.ndarray:
     edges = np.concatenate([[0.0], u])
     nodes, weights = gauss_legendre_panels(edges[:-1], edges[1:])
@@ -86,10 +110,40 @@ def solve_linear(J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         x = np.linalg.solve(J, rhs)
     else:
         x = scipy.sparse.linalg.spsolve(scipy.sparse.csc_matrix(J), rhs)
-    scale = 1.0 + float(np.max(np.abs(rhs), initial=0.0))
-    if not np.all(np.isfinite(x)) or float(np.max(np.abs(x), initial=0.0)) > SINGULAR_GROWTH * scale:
+    if not (maxabs(x) <= SINGULAR_GROWTH * (1.0 + maxabs(rhs))):  # also catches NaN
         raise np.linalg.LinAlgError("singular Jacobian")
     return x
+
+
+def solve_factored(lu: tuple, rhs: np.ndarray) -> np.ndarray:
+    """Solve with LU factors from ``scipy.linalg.lu_factor`` (same growth check as :func:`solve_linear`)."""
+    x = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
+    if not (maxabs(x) <= SINGULAR_GROWTH * (1.0 + maxabs(rhs))):
+        raise np.linalg.LinAlgError("singular Jacobian")
+    return x
+
+
+@njit(cache=True)
+def maxabs(x: np.ndarray) -> float:  # pragma: no cover - compiled
+    """``max |x|`` of a 1-D array (0 when empty, NaN if any entry is NaN, inf if infinite)."""
+    out = 0.0
+    for v in x:
+        a = abs(v)
+        if a > out or a != a:
+            out = a
+            if a != a:
+                return a
+    return out
+
+
+@njit(cache=True)
+def maxabs_masked(x: np.ndarray, mask: np.ndarray) -> float:  # pragma: no cover - compiled
+    """``max |x[mask]|`` (0 when no entry is selected)."""
+    out = 0.0
+    for i in range(x.shape[0]):
+        if mask[i] and abs(x[i]) > out:
+            out = abs(x[i])
+    return out
 
 
 class Problem:
@@ -139,7 +193,12 @@ class Problem:
         self.link_cols = np.array([[6 * i + k for k in range(4)] for i in range(nl)], dtype=int).reshape(-1, 4)
         self.link_hv = np.array([[6 * i + 4, 6 * i + 5] for i in range(nl)], dtype=int).reshape(-1, 2)
         self.end_cols = np.concatenate([self.start_cols[self.last_seg], self.hv_cols[self.last_seg]], axis=1)
-        self._memo: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray, bool]] = {}
+        self._memo: dict[bytes, np.ndarray] = {}
+        self._guess: np.ndarray | None = None
+        self._layout: _SampleLayout | None = None
+        self._zero: tuple | bool | None = None
+        self.angle_mask = np.zeros(self.n, dtype=bool)  # angle unknowns (segment start angles)
+        self.angle_mask[self.start_cols[:, 0]] = True
         self._setup_elastic()
         self._setup_rigid()
         self._setup_jacobian()
@@ -187,7 +246,7 @@ class Problem:
         self.rigid_turn = k1 - self.rigid_kappa0
 
     def _setup_jacobian(self) -> None:
-        """The constant part of ``J`` and flat index arrays for the parts that change."""
+        """The constant part of ``J`` and the index arrays of the compiled assembly."""
         m = self.model
         nr = len(m.rows)
         BE3 = m.BE.reshape(nr, self.nl, N_E)
@@ -196,19 +255,36 @@ class Problem:
         J0[:nr, self.link_hv.ravel()] += BE3[:, :, 8:10].reshape(nr, -1)
         J0[:nr, 6 * self.nl:self.nu] += m.BX
         Km = len(self.match_segs)
+        match_cols = np.zeros((Km, 6), dtype=np.int64)
         if Km:
-            R = self.match_rows[:, :, None]
-            J0[R, self.match_next[:, None, :]] = np.eye(4)[None]
-            cols = np.concatenate([self.start_cols[self.match_segs], self.hv_cols[self.match_segs]], axis=1)
-            self._match_r = np.broadcast_to(R, (Km, 4, 6)).ravel()
-            self._match_c = np.broadcast_to(cols[:, None, :], (Km, 4, 6)).ravel()
-        self._J0 = J0
-        self._B_end = np.ascontiguousarray(BE3[:, :, 4:8].transpose(1, 0, 2))  # (l, nr, 4)
-        self._end_flat = self.end_cols.ravel()
+            J0[self.match_rows[:, :, None], self.match_next[:, None, :]] = np.eye(4)[None]
+            match_cols = np.concatenate([self.start_cols[self.match_segs], self.hv_cols[self.match_segs]], axis=1)
+        B_end = np.ascontiguousarray(BE3[:, :, 4:8].transpose(1, 0, 2))  # (l, nr, 4)
+        # rows of the GCM tables in which each link's end quantities appear (padded with -1)
+        rows = [np.flatnonzero(np.any(B_end[i] != 0.0, axis=1)) for i in range(self.nl)]
+        end_rows = np.full((self.nl, max((len(r) for r in rows), default=0)), -1, dtype=np.int64)
+        for i, r in enumerate(rows):
+            end_rows[i, : len(r)] = r
+        self._asm_args = (np.ascontiguousarray(m.BE), np.ascontiguousarray(m.BX), np.asarray(m.c, dtype=float),
+                          np.int64(self.nl), np.int64(self.nu), self.link_cols.astype(np.int64),
+                          self.link_hv.astype(np.int64), self.last_seg.astype(np.int64),
+                          self.match_segs.astype(np.int64), self.match_next.astype(np.int64),
+                          self.match_rows.astype(np.int64), match_cols.astype(np.int64), J0, B_end, end_rows,
+                          self.end_cols.astype(np.int64))
+        tab = self.disc.tableau
+        self._flow_args = (self.par, self.aux, self.nsteps, tab.A, tab.b, self.el.astype(np.int64),
+                           self.rg.astype(np.int64), self.start_cols.astype(np.int64), self.hv_cols.astype(np.int64),
+                           np.ascontiguousarray(self.rigid_chord.real), np.ascontiguousarray(self.rigid_chord.imag),
+                           self.rigid_kappa0, self.rigid_turn)
 
     # ------------------------------------------------------------- evaluation
     def initial_guess(self) -> np.ndarray:
         """Undeformed configuration with zero forces (exact at zero load), shape (n,)."""
+        if self._guess is None:
+            self._guess = self._undeformed()
+        return self._guess.copy()
+
+    def _undeformed(self) -> np.ndarray:
         z = np.zeros(self.n)
         for ln in self.model.links:
             nseg = self.nseg_of[ln.index]
@@ -226,54 +302,63 @@ class Problem:
                 z[self.start_cols[k0 + j]] = (ang[j], 0.0, pos[j].real, pos[j].imag)
         return z
 
-    def _rigid_flow(self, y0: np.ndarray, hv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        rot = y0[:, 0] - self.rigid_kappa0
-        c = self.rigid_chord * np.exp(1j * rot)
-        h, v = hv[:, 0], hv[:, 1]
-        y1 = np.column_stack([y0[:, 0] + self.rigid_turn, y0[:, 1] + h * c.imag - v * c.real,
-                              y0[:, 2] + c.real, y0[:, 3] + c.imag])
-        S = np.zeros((len(rot), 4, 6))
-        S[:, 0, 0] = 1.0
-        S[:, 1, 1] = 1.0
-        S[:, 1, 0] = h * c.real + v * c.imag
-        S[:, 1, 4] = c.imag
-        S[:, 1, 5] = -c.real
-        S[:, 2, 2] = 1.0
-        S[:, 2, 0] = -c.imag
-        S[:, 3, 3] = 1.0
-        S[:, 3, 0] = c.real
-        return y1, S
+    def flows(self, z: np.ndarray, record: bool = False, sens: bool = True
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """End states ``(K, 4)``, sensitivities ``(K, 4, 6)`` (zero unless ``sens``),
+        paths of the compliant segments ``(Ke, nmax + 1, 4)`` (when ``record``), and
+        whether all are finite."""
+        y1, S, path, ok = _all_flows(z, sens, record, *self._flow_args)
+        return y1, S, path, bool(ok)
 
-    def flows(self, z: np.ndarray, record: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-        """End states ``(K, 4)``, sensitivities ``(K, 4, 6)``, paths of the
-        compliant segments ``(Ke, nmax + 1, 4)``, and whether all are finite."""
+    def zero_load(self) -> tuple[np.ndarray, np.ndarray, tuple] | None:
+        """``(z0, J0, lu)``: the undeformed state, the Jacobian there and its LU factors,
+        when ``z0`` is an equilibrium at zero load (to rounding) and ``J0`` is regular;
+        else None.  Computed once per problem (it does not depend on load values)."""
+        if self._zero is None:
+            z0 = self.initial_guess()
+            G, J, ok = self.residual_jacobian(z0, 0.0)
+            zero: tuple | bool = False
+            if ok and J is not None and maxabs(G) <= ZERO_LOAD_RESIDUAL and J.shape[0] <= DENSE_LIMIT:
+                lu = scipy.linalg.lu_factor(J, check_finite=False)
+                d = np.abs(np.diag(lu[0]))
+                if d.min() > 1e-13 * max(d.max(), 1.0):
+                    zero = (z0, J, lu)
+            self._zero = zero
+        return self._zero if self._zero is not False else None  # type: ignore[return-value]
+
+    def system(self, lam: float, loads: np.ndarray | None = None, direction: np.ndarray | None = None,
+               border: tuple[np.ndarray, np.ndarray, float] | None = None) -> System:
+        """The compiled system at load factor ``lam`` and load values ``loads`` (scaled).
+
+        With ``direction`` and ``border = (t, y_k, ds)`` the unknowns gain the load
+        parameter ``mu`` (loads ``w + mu direction``) and the residual the
+        arc-length row ``t . (y - y_k) - ds``."""
+        m = self.model
+        w = m.load_values if loads is None else loads
+        base = np.ascontiguousarray(lam * (m.BL @ w), dtype=float)
+        if border is None:
+            return System(self._flow_args, self._asm_args, base, np.zeros(len(m.rows)), _NO_BORDER,
+                          self.angle_mask)
+        assert direction is not None
+        t, yk, ds = border
+        mask = np.concatenate([self.angle_mask, [False]])
+        return System(self._flow_args, self._asm_args, base, np.ascontiguousarray(lam * (m.BL @ direction)),
+                      (True, np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(yk, dtype=float),
+                       float(ds)), mask)
+
+    def end_states(self, z: np.ndarray) -> np.ndarray:
+        """End states ``(K, 4)`` of all segments, memoized for the last few ``z``."""
         key = z.tobytes()
-        if not record and key in self._memo:
-            return self._memo[key]
-        y0 = z[self.start_cols]
-        hv = z[self.hv_cols]
-        K = len(self.seg_link)
-        y1 = np.empty((K, 4))
-        S = np.empty((K, 4, 6))
-        path = np.zeros((0, 1, 4))
-        ok = True
-        if len(self.el):
-            tab = self.disc.tableau
-            ye, Se, path, oke = flow_segments(self.par, np.ascontiguousarray(y0[self.el]),
-                                              np.ascontiguousarray(hv[self.el]), self.aux, self.nsteps,
-                                              tab.A, tab.b, record)
-            y1[self.el] = ye
-            S[self.el] = Se
-            ok = bool(np.all(oke))
-        if len(self.rg):
-            yr, Sr = self._rigid_flow(y0[self.rg], hv[self.rg])
-            y1[self.rg] = yr
-            S[self.rg] = Sr
-        if not record:
-            if len(self._memo) >= FLOW_MEMO:
-                self._memo.pop(next(iter(self._memo)))
-            self._memo[key] = (y1, S, path, ok)
-        return y1, S, path, ok
+        y1 = self._memo.get(key)
+        if y1 is None:
+            y1 = self.flows(z, sens=False)[0]
+            self._remember(key, y1)
+        return y1
+
+    def _remember(self, key: bytes, y1: np.ndarray) -> None:
+        if len(self._memo) >= FLOW_MEMO:
+            self._memo.pop(next(iter(self._memo)))
+        self._memo[key] = y1
 
     def end_quantities(self, z: np.ndarray, y1: np.ndarray) -> np.ndarray:
         """Link end quantities ``E``, shape (l, 10) (see :data:`solver._model.E_NAMES`)."""
@@ -291,48 +376,275 @@ class Problem:
         """
         m = self.model
         w = m.load_values if loads is None else loads
-        y1, S, _, ok = self.flows(z)
-        E = self.end_quantities(z, y1)
-        nr = len(m.rows)
-        G = np.empty(self.n)
-        G[:nr] = m.BE @ E.ravel() + m.BX @ z[6 * self.nl:self.nu] - m.c - lam * (m.BL @ w)
-        G[nr:] = (z[self.match_next] - y1[self.match_segs]).ravel()
-        if not jacobian:
-            return G, None, ok and bool(np.all(np.isfinite(G)))
-        J = self._J0.copy()
-        contrib = np.matmul(self._B_end, S[self.last_seg])  # (l, nr, 6): B_end A and B_end P blocks
-        J[:nr, self._end_flat] += contrib.transpose(1, 0, 2).reshape(nr, -1)
-        if len(self.match_segs):
-            J[self._match_r, self._match_c] = -S[self.match_segs].ravel()
-        return G, J, ok and bool(np.all(np.isfinite(G)))
+        y1, S, _, ok = _all_flows(z, jacobian, False, *self._flow_args)
+        self._remember(z.tobytes(), y1)
+        G, J = _assemble(z, y1, S, lam * (m.BL @ w), jacobian, *self._asm_args)
+        return G, (J if jacobian else None), bool(ok) and maxabs(G) < np.inf
 
     # ---------------------------------------------------------------- results
-    def samples(self, z: np.ndarray, min_points: int = 33) -> list[dict[str, np.ndarray]]:
-        """States along every link: ``u, sigma, m, x, y`` arrays (scaled units)."""
-        y1, _, path, _ = self.flows(z, record=True)
-        out = []
+    def samples(self, z: np.ndarray) -> Samples:
+        """States along every link (scaled units), flat over links: see :class:`Samples`."""
+        lay = self._sample_layout()
+        _, _, path, _ = self.flows(z, record=True, sens=False)
+        st = path.reshape(-1, 4)[lay.gather] if len(lay.gather) else np.zeros((0, 4))
+        n = lay.u.size
+        sigma, m, x, y = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        el = lay.elastic
+        sigma[el], m[el], x[el], y[el] = st[:, 0], st[:, 1], st[:, 2], st[:, 3]
+        for ln in self.model.links:
+            if not ln.rigid:
+                continue
+            sl = slice(lay.offsets[ln.index], lay.offsets[ln.index + 1])
+            s0 = z[self.link_cols[ln.index]]
+            h, v = z[self.link_hv[ln.index]]
+            rot = s0[0] - lay.rigid_kappa0[ln.index]
+            rel = lay.rigid_base[sl] * np.exp(1j * rot)
+            sigma[sl] = lay.rigid_kappa[sl] + rot
+            m[sl] = s0[1] + h * rel.imag - v * rel.real
+            x[sl] = s0[2] + rel.real
+            y[sl] = s0[3] + rel.imag
+        return Samples(lay.u, sigma, m, x, y, lay.offsets, lay.link_of)
+
+    def _sample_layout(self) -> _SampleLayout:
+        if self._layout is not None:
+            return self._layout
+        nmax1 = self.aux.shape[1] + 1
         el_row = {int(k): r for r, k in enumerate(self.el)}
+        us, gather, elastic, counts = [], [], [], []
+        rigid_base, rigid_kappa = [], []
+        kappa0 = np.zeros(self.nl)
         for ln in self.model.links:
             k0, k1 = self.first_seg[ln.index], self.last_seg[ln.index]
             if ln.rigid:
-                u = np.linspace(0.0, 1.0, min_points)
-                s0 = z[self.link_cols[ln.index]]
-                h, v = z[self.link_hv[ln.index]]
-                rot = s0[0] - ln.kappa_angle(np.array([0.0]))[0]
-                base = ln.geom.positions(u) / self.model.L_ref - complex(*self.model.joint_pos[ln.start])
-                pos = complex(s0[2], s0[3]) + base * np.exp(1j * rot)
-                rel = pos - complex(s0[2], s0[3])
-                out.append({"u": u, "sigma": ln.kappa_angle(u) + rot, "m": s0[1] + h * rel.imag - v * rel.real,
-                            "x": pos.real, "y": pos.imag})
+                u = np.linspace(0.0, 1.0, RIGID_SAMPLES)
+                us.append(u)
+                elastic.append(np.zeros(u.size, dtype=bool))
+                rigid_base.append(ln.geom.positions(u) / self.model.L_ref - complex(*self.model.joint_pos[ln.start]))
+                rigid_kappa.append(ln.kappa_angle(u))
+                kappa0[ln.index] = ln.kappa_angle(np.array([0.0]))[0]
+                counts.append(u.size)
                 continue
-            us, states = [], []
+            c = 0
             for k in range(k0, k1 + 1):
                 r = el_row[k]
                 n = int(self.nsteps[r])
-                u = self.seg_u0[k] + np.arange(n + 1) * self.seg_du[k] / n
-                sl = slice(0 if k == k0 else 1, None)
-                us.append(u[sl])
-                states.append(path[r, : n + 1][sl])
-            st = np.concatenate(states)
-            out.append({"u": np.concatenate(us), "sigma": st[:, 0], "m": st[:, 1], "x": st[:, 2], "y": st[:, 3]})
-        return out
+                j = np.arange(0 if k == k0 else 1, n + 1)
+                us.append(self.seg_u0[k] + j * self.seg_du[k] / n)
+                gather.append(r * nmax1 + j)
+                elastic.append(np.ones(j.size, dtype=bool))
+                rigid_base.append(np.zeros(j.size, dtype=complex))
+                rigid_kappa.append(np.zeros(j.size))
+                c += j.size
+            counts.append(c)
+        self._layout = _SampleLayout(
+            np.concatenate(us), np.concatenate(gather) if gather else np.zeros(0, dtype=int), np.concatenate(elastic),
+            np.concatenate([[0], np.cumsum(counts)]).astype(int), np.repeat(np.arange(self.nl), counts),
+            np.concatenate(rigid_base), np.concatenate(rigid_kappa), kappa0)
+        return self._layout
+
+
+RIGID_SAMPLES = 33  # samples along a rigid link (its shape is exact at any u)
+
+
+@dataclass(frozen=True)
+class Samples:
+    """States along all links, flat: link ``i`` owns ``[offsets[i], offsets[i+1])``.
+
+    Attributes
+    ----------
+    u, sigma, m, x, y : ndarray, shape (N,)
+        Arc-length parameter, angle state (``psi`` forward, ``eta`` inverse),
+        bending moment, position (scaled units).
+    offsets : ndarray of int, shape (l + 1,)
+    link_of : ndarray of int, shape (N,)
+        The link of every sample.
+    """
+
+    u: np.ndarray
+    sigma: np.ndarray
+    m: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    offsets: np.ndarray
+    link_of: np.ndarray
+
+    def link(self, i: int) -> dict[str, np.ndarray]:
+        """The samples of link ``i`` as a dict of arrays."""
+        sl = slice(self.offsets[i], self.offsets[i + 1])
+        return {"u": self.u[sl], "sigma": self.sigma[sl], "m": self.m[sl], "x": self.x[sl], "y": self.y[sl]}
+
+
+@dataclass(frozen=True)
+class _SampleLayout:
+    u: np.ndarray            # (N,)
+    gather: np.ndarray       # flat indices into path.reshape(-1, 4) of the compliant samples
+    elastic: np.ndarray      # (N,) bool: sample of a compliant link
+    offsets: np.ndarray      # (l + 1,)
+    link_of: np.ndarray      # (N,) link of every sample
+    rigid_base: np.ndarray   # (N,) complex: undeformed position relative to the link start (rigid links)
+    rigid_kappa: np.ndarray  # (N,) undeformed angle (rigid links)
+    rigid_kappa0: np.ndarray  # (l,) undeformed start angle (rigid links)
+
+
+# ------------------------------------------------------------------ compiled evaluation
+@njit(cache=True)
+def _all_flows(z, sens, record, par, aux, nsteps, A, b, el, rg, start_cols, hv_cols, chord_x, chord_y, kappa0,
+               turn):  # pragma: no cover - compiled
+    """End states ``y1`` (K, 4) and sensitivities ``S`` (K, 4, 6) of every segment
+    (compliant: the RK kernel; rigid: analytic), compliant paths (Ke, nmax + 1, 4)
+    when ``record``, and whether everything is finite."""
+    K = start_cols.shape[0]
+    y1 = np.empty((K, 4))
+    S = np.zeros((K, 4, 6))
+    ke = el.shape[0]
+    y0e = np.empty((ke, 4))
+    hve = np.empty((ke, 2))
+    for r in range(ke):
+        k = el[r]
+        for i in range(4):
+            y0e[r, i] = z[start_cols[k, i]]
+        hve[r, 0] = z[hv_cols[k, 0]]
+        hve[r, 1] = z[hv_cols[k, 1]]
+    y1e = np.empty((ke, 4))
+    Se = np.zeros((ke, 4, 6))
+    path = np.zeros((ke, aux.shape[1] + 1 if record else 1, 4))
+    ok = True
+    for r in range(ke):
+        if not _flow_segment(r, par, y0e, hve, aux, nsteps, A, b, record, sens, y1e, Se, path):
+            ok = False
+        k = el[r]
+        y1[k] = y1e[r]
+        S[k] = Se[r]
+    for r in range(rg.shape[0]):
+        k = rg[r]
+        s0, m0, x0, y0 = z[start_cols[k, 0]], z[start_cols[k, 1]], z[start_cols[k, 2]], z[start_cols[k, 3]]
+        h, v = z[hv_cols[k, 0]], z[hv_cols[k, 1]]
+        rot = s0 - kappa0[r]
+        cr = chord_x[r] * math.cos(rot) - chord_y[r] * math.sin(rot)
+        ci = chord_x[r] * math.sin(rot) + chord_y[r] * math.cos(rot)
+        y1[k, 0] = s0 + turn[r]
+        y1[k, 1] = m0 + h * ci - v * cr
+        y1[k, 2] = x0 + cr
+        y1[k, 3] = y0 + ci
+        S[k, 0, 0] = 1.0
+        S[k, 1, 1] = 1.0
+        S[k, 1, 0] = h * cr + v * ci
+        S[k, 1, 4] = ci
+        S[k, 1, 5] = -cr
+        S[k, 2, 2] = 1.0
+        S[k, 2, 0] = -ci
+        S[k, 3, 3] = 1.0
+        S[k, 3, 0] = cr
+    return y1, S, path, ok
+
+
+@njit(cache=True)
+def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_seg, match_segs, match_next,
+              match_rows, match_cols, J0, B_end, end_rows, end_cols):  # pragma: no cover - compiled
+    """Residual ``G`` (n,) and, when ``jac``, Jacobian ``J`` (n, n); see the block
+    structure in the module docstring.  ``load`` is ``lam B_L w`` (nr,)."""
+    n = z.shape[0]
+    nr = BE.shape[0]
+    E = np.empty(nl * 10)
+    for i in range(nl):
+        for q in range(4):
+            E[10 * i + q] = z[link_cols[i, q]]
+            E[10 * i + 4 + q] = y1[last_seg[i], q]
+        E[10 * i + 8] = z[link_hv[i, 0]]
+        E[10 * i + 9] = z[link_hv[i, 1]]
+    G = np.empty(n)
+    nx = BX.shape[1]
+    for r in range(nr):
+        acc = -c[r] - load[r]
+        for q in range(nl * 10):
+            acc += BE[r, q] * E[q]
+        for q in range(nx):
+            acc += BX[r, q] * z[6 * nl + q]
+        G[r] = acc
+    for mm in range(match_segs.shape[0]):
+        for i in range(4):
+            G[match_rows[mm, i]] = z[match_next[mm, i]] - y1[match_segs[mm], i]
+    if not jac:
+        return G, np.empty((0, 0))
+    J = J0.copy()
+    for i in range(nl):
+        seg = last_seg[i]
+        for rr in range(end_rows.shape[1]):
+            r = end_rows[i, rr]
+            if r < 0:
+                break
+            for col in range(6):
+                acc = 0.0
+                for q in range(4):
+                    acc += B_end[i, r, q] * S[seg, q, col]
+                J[r, end_cols[i, col]] += acc
+    for mm in range(match_segs.shape[0]):
+        for i in range(4):
+            for col in range(6):
+                J[match_rows[mm, i], match_cols[mm, col]] = -S[match_segs[mm], i, col]
+    return G, J
+
+
+@njit(cache=True)
+def _end_quantities(z, y1, asm):  # pragma: no cover - compiled
+    """Link end quantities ``E`` (l, 10) from the unknowns and the segment end states."""
+    link_cols, link_hv, last_seg = asm[5], asm[6], asm[7]
+    nl = link_cols.shape[0]
+    E = np.empty((nl, 10))
+    for i in range(nl):
+        for q in range(4):
+            E[i, q] = z[link_cols[i, q]]
+            E[i, 4 + q] = y1[last_seg[i], q]
+        E[i, 8] = z[link_hv[i, 0]]
+        E[i, 9] = z[link_hv[i, 1]]
+    return E
+
+
+@njit(cache=True)
+def end_change(Ea, Eb):  # pragma: no cover - compiled
+    """Largest change between two sets of link end quantities (l, 10): end angles and
+    positions absolutely (scaled units), forces and moments relative to ``1 + max|.|``."""
+    geo = forces = moments = 0.0
+    fscale = mscale = 0.0
+    for i in range(Ea.shape[0]):
+        for q in (0, 2, 3, 4, 6, 7):
+            geo = max(geo, abs(Ea[i, q] - Eb[i, q]))
+        for q in (8, 9):
+            forces = max(forces, abs(Ea[i, q] - Eb[i, q]))
+            fscale = max(fscale, abs(Ea[i, q]))
+        for q in (1, 5):
+            moments = max(moments, abs(Ea[i, q] - Eb[i, q]))
+            mscale = max(mscale, abs(Ea[i, q]))
+    return max(geo, forces / (1.0 + fscale), moments / (1.0 + mscale))
+
+
+@njit(cache=True)
+def step_doubling(z, J, load, flow, asm, flow_fine, asm_fine):  # pragma: no cover - compiled
+    """One-Newton-step Richardson estimate of the error of the converged ``z``.
+
+    The problem with twice the steps (``flow_fine``/``asm_fine``) has its solution
+    at ``z_f = z + dz``, ``J dz = -G_fine(z)``, to first order (``J`` the converged
+    coarse Jacobian; it differs from the fine one by the discretization error).
+
+    Returns
+    -------
+    estimate : float
+        ``max(end_change(E(z), E_fine(z_f)), max|G_fine(z)|)``; ``inf`` if the
+        step fails (non-finite flow, singular ``J``).
+    z_fine : ndarray, shape (n,)
+    """
+    y1f, Sf, _, ok = _all_flows(z, False, False, *flow_fine)
+    G, _ = _assemble(z, y1f, Sf, load, False, *asm_fine)
+    if not ok or not maxabs(G) < np.inf:
+        return np.inf, z.copy()
+    try:
+        dz = np.linalg.solve(J, -G)
+    except Exception:  # noqa: BLE001 - numba raises a generic error for singular matrices
+        return np.inf, z.copy()
+    zf = z + dz
+    y1ff, _, _, okf = _all_flows(zf, False, False, *flow_fine)
+    y1c, _, _, okc = _all_flows(z, False, False, *flow)
+    if not (okf and okc):
+        return np.inf, z.copy()
+    est = end_change(_end_quantities(z, y1c, asm), _end_quantities(zf, y1ff, asm_fine))
+    return max(est, maxabs(G)), zf

@@ -14,12 +14,12 @@ Flow of one :func:`solve`::
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -30,10 +30,10 @@ from ._kernel import _shear as shear_angle
 from ._methods import METHODS, MIN_DAMPING, IterationResult, Method, iterate
 from ._model import Model, build_model
 from ._result import CheckResult, JointResult, LinkResult, LinkSamples, Reaction, Result
-from ._shooting import Discretization, Problem, solve_linear
+from ._shooting import Discretization, Problem, maxabs, maxabs_masked, solve_factored, solve_linear, step_doubling
 from ._spec import Spec, load_spec
 
-__all__ = ["solve", "solve_model", "SolveState"]
+__all__ = ["solve", "solve_model", "SolveState", "warm_up"]
 
 SEGMENT_RATE = 2.5        # largest growth exponent rho per shooting segment
 MAX_SEGMENTS = 64
@@ -76,34 +76,64 @@ def load_rates(model: Model, loads: np.ndarray | None, z: np.ndarray | None = No
 
     A priori from the load values, or a posteriori from a solution ``z``."""
     w = np.abs(model.load_values if loads is None else loads)
-    force = moment = 0.0
-    for s, val in zip(model.slots, w, strict=True):
-        if s.field in ("Fx", "Fy", "h", "v"):
-            force += val
-        elif s.field == "M":
-            moment += val
-        elif s.field in ("dx", "dy"):
-            stiff = max(3.0 * ln.ei / ln.ell**3 for ln in model.links if not ln.rigid) if any(
-                not ln.rigid for ln in model.links) else 0.0
-            force += val * stiff
-        elif s.field == "rotation":
-            moment += val * max((ln.ei / ln.ell for ln in model.links if not ln.rigid), default=0.0)
+    st = _rate_static(model)
+    force = float(w @ st.force_weight)
+    moment = float(w @ st.moment_weight)
     rho = np.zeros(len(model.links))
-    for ln in model.links:
-        if ln.rigid:
-            continue
-        u = np.linspace(0.0, 1.0, 33)
-        curv = float(np.max(np.abs(ln.geom.deta(u)))) if not model.inverse else float(
-            np.max(np.abs(ln.dpsi_known(u))))  # type: ignore[misc]
-        f = force
-        mom = moment
+    for i in np.flatnonzero(st.elastic):
+        f, mom = force, moment
         if z is not None and prob is not None:
-            h, v = z[6 * ln.index + 4: 6 * ln.index + 6]
-            f = math.hypot(h, v)
-            mom = float(np.max(np.abs(z[prob.start_cols[prob.first_seg[ln.index]: prob.last_seg[ln.index] + 1, 1]])))
-        irat = float(np.max(ln.irat(u)))
-        rho[ln.index] = math.sqrt(ln.ell**2 * f * irat / ln.ei) + mom * ln.ell * irat / ln.ei + curv
+            f = math.hypot(z[6 * i + 4], z[6 * i + 5])
+            mom = maxabs(z[prob.start_cols[prob.first_seg[i]: prob.last_seg[i] + 1, 1]])
+        k = st.ell[i] * st.irat[i] / st.ei[i]
+        rho[i] = math.sqrt(st.ell[i] * f * k) + mom * k + st.curv[i]
     return rho
+
+
+@dataclass(frozen=True)
+class _RateStatic:
+    """Per-model data of :func:`load_rates`: link constants and how each load slot counts."""
+
+    elastic: np.ndarray        # (l,) bool
+    ell: np.ndarray            # (l,) scaled length
+    ei: np.ndarray             # (l,) scaled EI
+    curv: np.ndarray           # (l,) max |eta'| (or |psi'| inverse)
+    irat: np.ndarray           # (l,) max I0/I
+    force_weight: np.ndarray   # (nslot,) force per unit slot value (displacements via 3 EI/L^3)
+    moment_weight: np.ndarray  # (nslot,) moment per unit slot value (rotations via EI/L)
+
+
+def _rate_static(model: Model) -> _RateStatic:
+    st = model.static.get("rates")
+    if st is None:
+        curv, irat = _link_shape_rates(model)
+        el = np.array([not ln.rigid for ln in model.links], dtype=bool)
+        ell = np.array([ln.ell for ln in model.links])
+        ei = np.array([ln.ei if not ln.rigid else 1.0 for ln in model.links])
+        stiff = float(np.max(3.0 * ei[el] / ell[el] ** 3)) if el.any() else 0.0
+        rot = float(np.max(ei[el] / ell[el])) if el.any() else 0.0
+        fw = np.array([1.0 if s.field in ("Fx", "Fy", "h", "v") else stiff if s.field in ("dx", "dy") else 0.0
+                       for s in model.slots])
+        mw = np.array([1.0 if s.field == "M" else rot if s.field == "rotation" else 0.0 for s in model.slots])
+        st = model.static["rates"] = _RateStatic(el, ell, ei, curv, irat, fw, mw)
+    return st
+
+
+def _link_shape_rates(model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """Per link ``max |eta'|`` (or ``|psi'|`` for inverse analyses) and ``max I0/I``, computed once per model."""
+    cached = model.static.get("shape_rates")
+    if cached is None:
+        u = np.linspace(0.0, 1.0, 33)
+        curv = np.zeros(len(model.links))
+        irat = np.ones(len(model.links))
+        for ln in model.links:
+            if ln.rigid:
+                continue
+            curv[ln.index] = float(np.max(np.abs(ln.geom.deta(u)))) if not model.inverse else float(
+                np.max(np.abs(ln.dpsi_known(u))))  # type: ignore[misc]
+            irat[ln.index] = float(np.max(ln.irat(u)))
+        cached = model.static["shape_rates"] = (curv, irat)
+    return cached
 
 
 def _steps_for(rho_segment: float, tol: float, order: int) -> int:
@@ -145,12 +175,6 @@ def initial_discretization(model: Model, method: Method, tol: float, rho: np.nda
     return Discretization(tuple(segs), tuple(steps), shear, tab)
 
 
-def _angle_mask(prob: Problem) -> np.ndarray:
-    mask = np.zeros(prob.n, dtype=bool)
-    mask[prob.start_cols[:, 0]] = True
-    return mask
-
-
 def _bounds(prob: Problem, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     span = np.full(prob.n, np.inf)
     span[prob.start_cols[:, 0]] = 2.0 * np.pi
@@ -163,12 +187,11 @@ def _bounds(prob: Problem, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class _Runner:
     """Continuation and Newton for one model, counting work."""
 
-    def __init__(self, model: Model, method: Method, tol: float, deadline: Callable[[], bool] | None,
-                 loads: np.ndarray | None):
+    def __init__(self, model: Model, method: Method, tol: float, t_end: float, loads: np.ndarray | None):
         self.model = model
         self.method = method
         self.tol = tol
-        self.deadline = deadline
+        self.t_end = t_end
         self.loads = loads
         self.iterations = 0
         self.load_steps = 0
@@ -177,13 +200,10 @@ class _Runner:
     def newton(self, prob: Problem, z0: np.ndarray, lam: float, max_iter: int,
                bounds: tuple[np.ndarray, np.ndarray] | None = None, res_tol: float | None = None,
                min_damping: float = MIN_DAMPING) -> IterationResult:
-        def evaluate(z: np.ndarray, jac: bool):
-            return prob.residual_jacobian(z, lam, self.loads, jac)
-
-        if bounds is None and self.method.name == "bounded-gn":
+        if bounds is None and self.method.correction == "bounded":
             bounds = _bounds(prob, prob.initial_guess())
-        r = iterate(self.method, evaluate, z0, _angle_mask(prob), res_tol or _residual_tol(self.tol), max_iter,
-                    bounds, self.deadline, min_damping)
+        r = iterate(self.method, prob.system(lam, self.loads), z0, res_tol or _residual_tol(self.tol), max_iter,
+                    bounds, self.t_end, min_damping)
         self.iterations += r.iterations
         return r
 
@@ -191,16 +211,20 @@ class _Runner:
         """``dz/dlam`` at a converged point: ``J dz/dlam = -dG/dlam = [B_L w; 0]``."""
         if r.jac is None:
             return None
-        m = self.model
-        w = m.load_values if self.loads is None else self.loads
-        rhs = np.zeros(prob.n)
-        rhs[: len(m.rows)] = m.BL @ w
         try:
-            return solve_linear(r.jac, rhs)
+            return solve_linear(r.jac, self._load_rhs(prob))
         except np.linalg.LinAlgError:
             return None
 
-    def continuation(self, prob: Problem, z_start: np.ndarray, rho_max: float, allow: bool) -> IterationResult:
+    def _load_rhs(self, prob: Problem) -> np.ndarray:
+        """``-dG/dlam = [B_L w; 0]``, shape (n,)."""
+        m = self.model
+        rhs = np.zeros(prob.n)
+        rhs[: len(m.rows)] = m.BL @ (m.load_values if self.loads is None else self.loads)
+        return rhs
+
+    def continuation(self, prob: Problem, z_start: np.ndarray | None, rho_max: float, allow: bool
+                     ) -> IterationResult:
         """Trace lam from 0 to 1: tangent predictor, Newton corrector, adaptive steps.
 
         A step is rejected (and halved) when Newton fails or when the corrector
@@ -210,12 +234,24 @@ class _Runner:
         dlam = 1.0 if rho_max <= DIRECT_RATE else (DIRECT_RATE / rho_max) ** 2
         if not allow:
             dlam = 1.0
-        mask = _angle_mask(prob)
-        lam, z = 0.0, z_start
-        start = self.newton(prob, z_start, 0.0, self.max_iter)
-        if start.converged:
-            z = start.z
-        t = self.tangent(prob, start) if start.converged else None
+        mask = prob.angle_mask
+        zero = prob.zero_load() if z_start is None else None
+        t: np.ndarray | None
+        if zero is not None:
+            # the undeformed state is the zero-load equilibrium: tangent from the cached factors
+            z = zero[0]
+            start = IterationResult(z, True, 0, 0.0, "converged", True, zero[1])
+            try:
+                t = solve_factored(zero[2], self._load_rhs(prob))
+            except np.linalg.LinAlgError:
+                t = None
+        else:
+            z = prob.initial_guess() if z_start is None else z_start
+            start = self.newton(prob, z, 0.0, self.max_iter)
+            if start.converged:
+                z = start.z
+            t = self.tangent(prob, start) if start.converged else None
+        lam = 0.0
         last = IterationResult(z, False, 0, np.inf, "not started", False)
         attempts = 0
         while lam < 1.0:
@@ -225,7 +261,7 @@ class _Runner:
                 break
             if t is not None and allow:
                 # cap the step so the tangent predicts at most PRED_TURN_MAX rad of turning
-                eps = 1e-6 / (1.0 + float(np.max(np.abs(t))))
+                eps = 1e-6 / (1.0 + maxabs(t))
                 rate = _angle_jump(prob, z, z + eps * t, mask) / eps
                 if rate * dlam > PRED_TURN_MAX:
                     dlam = max(MIN_DLAM, PRED_TURN_MAX / rate)
@@ -276,24 +312,24 @@ def _free_motion(model: Model, prob: Problem, J: np.ndarray) -> str:
 
 def _angle_jump(prob: Problem, za: np.ndarray, zb: np.ndarray, mask: np.ndarray) -> float:
     """Largest change of any angle unknown or link end angle between two states (rad)."""
-    ya, *_ = prob.flows(za)
-    yb, *_ = prob.flows(zb)
-    ends = float(np.max(np.abs(ya[:, 0] - yb[:, 0]), initial=0.0))
-    return max(ends, float(np.max(np.abs((za - zb)[mask]), initial=0.0)))
+    ya = prob.end_states(za)
+    yb = prob.end_states(zb)
+    return max(maxabs(ya[:, 0] - yb[:, 0]), maxabs_masked(za - zb, mask))
 
 
-def _error_metric(prob: Problem, za: np.ndarray, zb: np.ndarray) -> float:
-    """Largest change of joint positions/angles (scaled) and link forces (relative)."""
-    ya, *_ = prob.flows(za)
-    yb, *_ = prob.flows(zb)
-    Ea = prob.end_quantities(za, ya)
-    Eb = prob.end_quantities(zb, yb)
-    geo = float(np.max(np.abs((Ea - Eb)[:, [0, 2, 3, 4, 6, 7]])))
-    fscale = 1.0 + float(np.max(np.abs(Ea[:, 8:10])))
-    mscale = 1.0 + float(np.max(np.abs(Ea[:, [1, 5]])))
-    forces = float(np.max(np.abs((Ea - Eb)[:, 8:10]))) / fscale
-    moments = float(np.max(np.abs((Ea - Eb)[:, [1, 5]]))) / mscale
-    return max(geo, forces, moments)
+def _richardson(model: Model, prob: Problem, r: IterationResult, loads: np.ndarray | None
+                ) -> tuple[float, np.ndarray]:
+    """Error estimate of the converged ``r`` by step doubling, at the cost of one Newton
+    step on the problem with twice the steps (:func:`solver._shooting.step_doubling`).
+
+    Returns ``(estimate, z_fine)``; ``estimate`` is ``inf`` when the step fails."""
+    if r.jac is None:
+        return math.inf, r.z
+    fine = problem_for(model, prob.disc.refined(2.0))
+    w = model.load_values if loads is None else loads
+    est, zf = step_doubling(r.z, r.jac, np.ascontiguousarray(model.BL @ w, dtype=float), prob._flow_args,
+                            prob._asm_args, fine._flow_args, fine._asm_args)
+    return float(est), zf
 
 
 def _shear_estimates(model: Model, prob: Problem, z: np.ndarray) -> np.ndarray:
@@ -304,22 +340,40 @@ def _shear_estimates(model: Model, prob: Problem, z: np.ndarray) -> np.ndarray:
         if ln.rigid or ln.shear_available <= 0:
             continue
         h, v = z[6 * ln.index + 4: 6 * ln.index + 6]
-        th = samples[ln.index]["sigma"]
+        th = samples.link(ln.index)["sigma"]
         q = v * np.cos(th) - h * np.sin(th)
         est[ln.index] = ln.ell * float(np.max(np.abs(q))) / ln.shear_available
     return est
 
 
+_WARM_UP_SPEC = {"joints": [{"id": "A", "x": 0, "y": 0, "ground": "fixed"}, {"id": "B", "x": 1, "y": 0}],
+                 "links": [{"id": "L", "start": "A", "end": "B", "EI": 1}], "loads": [{"joint": "B", "Fy": 0.5}]}
+
+
+@functools.cache
+def warm_up() -> None:
+    """Compile the numba kernels now (from numba's on-disk cache after the first run).
+
+    Every solve calls this before its clock starts, so that a ``time_limit``
+    never counts compilation; servers call it at start-up."""
+    _solve_model(build_model(load_spec(_WARM_UP_SPEC)))
+
+
 def solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarray | None = None,
                 method_name: str | None = None, tol: float | None = None) -> Result:
     """Solve a built model (see :func:`solve`); ``loads`` overrides the load values (scaled)."""
+    warm_up()
+    return _solve_model(model, warm=warm, loads=loads, method_name=method_name, tol=tol)
+
+
+def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarray | None = None,
+                 method_name: str | None = None, tol: float | None = None) -> Result:
     t0 = time.perf_counter()
     opts = model.spec.solver
     tol = opts.tol if tol is None else tol
     method = METHODS[method_name or opts.method]()
     limit = opts.time_limit
-    deadline = (lambda: time.perf_counter() - t0 > limit) if limit else None
-    run = _Runner(model, method, tol, deadline, loads)
+    run = _Runner(model, method, tol, t0 + limit if limit else math.inf, loads)
     reasons = [ln.reason for ln in model.links]
     if warm is not None:
         disc = warm.disc
@@ -329,24 +383,25 @@ def solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarr
         run.load_steps = 1
         if not r.converged and opts.continuation:
             rho = load_rates(model, loads)
-            r = run.continuation(prob, prob.initial_guess(), float(np.max(rho, initial=0.0)), True)
+            r = run.continuation(prob, None, float(np.max(rho, initial=0.0)), True)
     else:
         rho = load_rates(model, loads)
         disc = initial_discretization(model, method, max(tol, CONTINUATION_TOL), rho)
         prob = problem_for(model, disc)
-        r = run.continuation(prob, prob.initial_guess(), float(np.max(rho, initial=0.0)), opts.continuation)
+        r = run.continuation(prob, None, float(np.max(rho, initial=0.0)), opts.continuation)
     estimate: float | None = None
     verified = disc
     if r.converged and warm is None:
-        # a-posteriori steps from the converged state
-        rho_post = load_rates(model, loads, r.z, prob)
-        tab = disc.tableau
-        want = tuple(max(s, _steps_for(rho_post[i] / disc.segments[i], tol, tab.order)) if opts.steps is None
-                     else s for i, s in enumerate(disc.steps))
-        if want != disc.steps:
-            disc = disc.with_steps(want)
-            prob = problem_for(model, disc)
-            r = run.newton(prob, r.z, 1.0, run.max_iter)
+        if tol < CONTINUATION_TOL:
+            # the continuation ran at CONTINUATION_TOL: a-posteriori steps for tol from the converged state
+            rho_post = load_rates(model, loads, r.z, prob)
+            tab = disc.tableau
+            want = tuple(max(s, _steps_for(rho_post[i] / disc.segments[i], tol, tab.order)) if opts.steps is None
+                         else s for i, s in enumerate(disc.steps))
+            if want != disc.steps:
+                disc = disc.with_steps(want)
+                prob = problem_for(model, disc)
+                r = run.newton(prob, r.z, 1.0, run.max_iter)
         if r.converged and opts.model == "auto" and any(ln.shear_available > 0 for ln in model.links):
             est = _shear_estimates(model, prob, r.z)
             shear = list(disc.shear)
@@ -366,21 +421,13 @@ def solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarr
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
     if r.converged and opts.steps is None and warm is None:
         for _ in range(MAX_REFINEMENTS):
-            fine = problem_for(model, disc.refined(2.0))
-            r2 = run.newton(fine, r.z, 1.0, run.max_iter)
-            if not r2.converged:
-                r = r2
-                break
-            g_fine, _, _ = fine.residual_jacobian(r.z, 1.0, loads, False)
-            estimate = max(_error_metric(prob, r.z, r2.z), float(np.max(np.abs(g_fine))))
-            verified = disc  # the coarser discretization whose error estimate this is
-            disc, prob, r = fine.disc, fine, r2
+            estimate, z_fine = _richardson(model, prob, r, loads)
+            verified = disc
             if estimate <= tol:
                 break
-            order = disc.tableau.order
-            disc = disc.refined(1.2 * (estimate / tol) ** (1.0 / order))
+            disc = disc.refined(1.2 * (estimate / tol) ** (1.0 / disc.tableau.order))
             prob = problem_for(model, disc)
-            r = run.newton(prob, r.z, 1.0, run.max_iter)
+            r = run.newton(prob, z_fine, 1.0, run.max_iter)
             if not r.converged:
                 break
         else:
@@ -395,6 +442,7 @@ def solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarr
 
 
 _MODELS: OrderedDict[str, Model] = OrderedDict()
+_LOAD_FIELDS = ("Fx", "Fy", "M", "dx", "dy", "rotation")
 _MODELS_LOCK = threading.Lock()
 
 
@@ -403,10 +451,9 @@ def cached_model(spec_in: Spec | dict | str) -> tuple[Model, np.ndarray]:
     an earlier spec that differs only in load values; returns ``(model, loads)``
     with this spec's scaled load values."""
     spec = load_spec(spec_in)
-    structure = spec.model_dump(mode="json", exclude={"loads"})
-    structure["loads"] = [[ld.joint, sorted(k for k, v in ld.model_dump().items() if v is not None)]
-                          for ld in spec.loads]
-    key = json.dumps(structure, sort_keys=True)
+    # the structure: everything but the load values (which fields carry a load, and unknown loads, count)
+    loads = [(ld.joint, [f for f in _LOAD_FIELDS if getattr(ld, f) is not None], ld.unknown) for ld in spec.loads]
+    key = spec.model_dump_json(exclude={"loads"}) + json.dumps(loads)
     with _MODELS_LOCK:
         model = _MODELS.get(key)
         if model is not None:
@@ -444,9 +491,10 @@ def solve(spec: Spec | dict | str, *, warm: SolveState | None = None) -> Result:
     SpecError
         Invalid spec, or an under-/over-constrained mechanism.
     """
+    warm_up()
     t0 = time.perf_counter()
     model, loads = cached_model(spec)
-    result = solve_model(model, warm=warm, loads=loads)
+    result = _solve_model(model, warm=warm, loads=loads)
     result.time = time.perf_counter() - t0
     return result
 
@@ -460,101 +508,128 @@ def _shear_angle(h: float, v: float, psi: np.ndarray, s: float) -> np.ndarray:
     return np.array([shear_angle(float(h), float(v), float(p), float(s))[0] for p in psi])
 
 
+@dataclass
+class _ResultStatic:
+    """Per-model parts of a result that do not depend on the solution (computed once)."""
+
+    kappa: np.ndarray                        # (l, 2) undeformed end angles kappa(0), kappa(1)
+    undeformed: list[dict[str, list[float]]]  # per link, spec units
+    attached: list[list[tuple[int, int]]]    # per joint: (link, end) pairs
+    grounded: list[bool]                     # per joint: has a ground support
+
+
+def _result_static(model: Model) -> _ResultStatic:
+    st = model.static.get("result")
+    if st is None:
+        lu = model.units.length
+        kappa = np.array([ln.kappa_angle(np.array([0.0, 1.0])) for ln in model.links]).reshape(-1, 2)
+        und = []
+        for ln in model.links:
+            xy = ln.undeformed(MIN_SAMPLES) / lu
+            und.append({"x": xy.real.tolist(), "y": xy.imag.tolist()})
+        attached: list[list[tuple[int, int]]] = [[] for _ in model.spec.joints]
+        for ln in model.links:
+            attached[ln.start].append((ln.index, 0))
+            attached[ln.end].append((ln.index, 1))
+        st = model.static["result"] = _ResultStatic(kappa, und, attached,
+                                                    [jt.ground is not None for jt in model.spec.joints])
+    return st
+
+
 def _build_result(model: Model, prob: Problem, r: IterationResult, reasons: list[str], elapsed: float,
                   method: str, tol: float, estimate: float | None, run: _Runner, loads: np.ndarray | None
                   ) -> Result:
     spec, units = model.spec, model.units
     Lr, Fr, Mr = model.L_ref, model.F_ref, model.M_ref
     lu, fu, mu = units.length, units.force, units.moment
+    st = _result_static(model)
     z = r.z
     disc = prob.disc
     need = [max(disc.steps[i], math.ceil(MIN_SAMPLES / disc.segments[i])) for i in range(len(model.links))]
     sprob = prob if tuple(need) == disc.steps else problem_for(model, disc.with_steps(tuple(need)))
-    samples = sprob.samples(z)
-    y1, *_ = prob.flows(z)
-    E = prob.end_quantities(z, y1)
+    smp = sprob.samples(z)
+    E = prob.end_quantities(z, prob.end_states(z))
     w = model.load_values if loads is None else loads
+    off = smp.offsets
+    sls = [slice(int(off[i]), int(off[i + 1])) for i in range(len(model.links))]
+    H = E[smp.link_of, 8]
+    Vh = E[smp.link_of, 9]
+    psi = smp.sigma if not model.inverse else np.concatenate(
+        [ln.psi_known(smp.u[sls[ln.index]]) for ln in model.links])  # type: ignore[misc]
+    th = psi.copy()
+    for ln in model.links:
+        if disc.shear[ln.index] > 0:
+            sl = sls[ln.index]
+            th[sl] = psi[sl] + _shear_angle(E[ln.index, 8], E[ln.index, 9], psi[sl], disc.shear[ln.index])
+    c, sn = np.cos(th), np.sin(th)
+    N = (H * c + Vh * sn) * (Fr / fu)
+    V = (Vh * c - H * sn) * (Fr / fu)
+    M = smp.m * (Mr / mu)
+    if model.inverse:
+        pos = np.empty(th.size, dtype=complex)
+        for ln in model.links:
+            sl = sls[ln.index]
+            e, u = np.exp(1j * th[sl]), smp.u[sl]
+            pos[sl] = complex(*model.joint_pos[ln.start]) + ln.ell * np.concatenate(
+                [[0.0], np.cumsum(0.5 * (e[1:] + e[:-1]) * np.diff(u))])
+        xs, ys = pos.real, pos.imag
+    else:
+        xs, ys = smp.x, smp.y
+    max_m = np.maximum.reduceat(np.abs(M), off[:-1]) if M.size else np.zeros(0)
+    cols = {"u": smp.u.tolist(), "x": (xs * (Lr / lu)).tolist(), "y": (ys * (Lr / lu)).tolist(),
+            "psi": psi.tolist(), "theta": th.tolist(), "M": M.tolist(), "N": N.tolist(), "V": V.tolist()}
+    if model.inverse:
+        cols |= {"eta": smp.sigma.tolist(), "x0": (smp.x * (Lr / lu)).tolist(),
+                 "y0": (smp.y * (Lr / lu)).tolist()}
     links_out = []
     for ln in model.links:
-        s = samples[ln.index]
-        h, v = E[ln.index, 8], E[ln.index, 9]
+        sl = sls[ln.index]
         shear = disc.shear[ln.index]
-        if model.inverse:
-            psi = ln.psi_known(s["u"])  # type: ignore[misc]
-            gam = _shear_angle(h, v, psi, shear)
-        else:
-            psi = s["sigma"]
-            gam = _shear_angle(h, v, psi, shear)
-        th = psi + gam
-        m_si = s["m"] * Mr
-        N = (h * np.cos(th) + v * np.sin(th)) * Fr
-        V = (-h * np.sin(th) + v * np.cos(th)) * Fr
-        if model.inverse:
-            dpos = complex(*model.joint_pos[ln.start]) + ln.ell * np.concatenate(
-                [[0.0], np.cumsum(0.5 * (np.exp(1j * th[1:]) + np.exp(1j * th[:-1])) * np.diff(s["u"]))])
-            xs, ys = dpos.real, dpos.imag
-        else:
-            xs, ys = s["x"], s["y"]
         stress = None
         sec = ln.spec.section if ln.spec is not None else None
         if sec is not None and sec.fibre is not None:
-            i_u = sec.second_moment / ln.irat(s["u"])
-            area = sec.area
-            sig = np.abs(m_si / mu) * sec.fibre / i_u
-            if area is not None:
-                sig = sig + np.abs(N / fu) / area
+            i_u = sec.second_moment / ln.irat(smp.u[sl])
+            sig = np.abs(M[sl]) * sec.fibre / i_u
+            if sec.area is not None:
+                sig = sig + np.abs(N[sl]) / sec.area
             stress = float(np.max(sig))
-        und_xy = ln.undeformed(MIN_SAMPLES) / lu
-        samp = LinkSamples.model_construct(
-            u=s["u"].tolist(), x=(xs * Lr / lu).tolist(), y=(ys * Lr / lu).tolist(), psi=psi.tolist(),
-            theta=th.tolist(), M=(m_si / mu).tolist(), N=(N / fu).tolist(), V=(V / fu).tolist(),
-        )
-        if model.inverse:
-            samp.eta = s["sigma"].tolist()
-            samp.x0 = (s["x"] * Lr / lu).tolist()
-            samp.y0 = (s["y"] * Lr / lu).tolist()
-        links_out.append(LinkResult.model_construct(
+        samp = LinkSamples(**{k: col[sl] for k, col in cols.items()})
+        links_out.append(LinkResult(
             id=ln.id, model="rigid" if ln.rigid else ("timoshenko" if shear > 0 else "elastica"),
-            reason=reasons[ln.index], h=h * Fr / fu, v=v * Fr / fu, length=ln.geom.length / lu,
-            segments=disc.segments[ln.index], steps=disc.steps[ln.index],
-            max_abs_M=float(np.max(np.abs(m_si))) / mu, max_stress=stress,
-            samples=samp, undeformed={"x": und_xy.real.tolist(), "y": und_xy.imag.tolist()},
+            reason=reasons[ln.index], h=E[ln.index, 8] * Fr / fu, v=E[ln.index, 9] * Fr / fu,
+            length=ln.geom.length / lu, segments=disc.segments[ln.index], steps=disc.steps[ln.index],
+            max_abs_M=float(max_m[ln.index]), max_stress=stress, samples=samp, undeformed=st.undeformed[ln.index],
         ))
+    slot_vals: dict[tuple[str, str], float] = {}
+    for slot, val in zip(model.slots, w, strict=True):
+        slot_vals[(slot.joint, slot.field)] = float(val)
+    rot_all = np.column_stack([E[:, 0], E[:, 4]]) - st.kappa  # (l, 2) rotation of each link end
     joints_out = []
     reactions = []
-    attached: dict[int, list[tuple[int, int]]] = {i: [] for i in range(len(spec.joints))}
-    for ln in model.links:
-        attached[ln.start].append((ln.index, 0))
-        attached[ln.end].append((ln.index, 1))
-    slot_vals: dict[tuple[str, str], float] = {}
-    for sl, val in zip(model.slots, w, strict=True):
-        slot_vals[(sl.joint, sl.field)] = val
     for ji, jt in enumerate(spec.joints):
-        ends = attached[ji]
-        li, e = ends[0]
+        ends = st.attached[ji]
+        li, end = ends[0]
         if model.inverse:
             # joints of an inverse problem are drawn at their deformed (given) positions
             xj, yj = model.joint_pos[ji]
             rot = 0.0
+            link_rot: dict[str, float] = {}
         else:
-            xj, yj = E[li, 2 + 4 * e], E[li, 3 + 4 * e]
-            rot = float(E[li, 4 * e] - model.links[li].kappa_angle(np.array([float(e)]))[0])
-        link_rot = {model.links[k].id: float(E[k, 4 * ee] - model.links[k].kappa_angle(np.array([float(ee)]))[0])
-                    for k, ee in ends} if not model.inverse else {}
-        x0, y0 = jt.x, jt.y
-        joints_out.append(JointResult.model_construct(id=jt.id, x=xj * Lr / lu, y=yj * Lr / lu, dx=xj * Lr / lu - x0,
-                                      dy=yj * Lr / lu - y0, rotation=rot, link_rotations=link_rot))
-        constrained = jt.ground is not None or any(
-            (jt.id, f) in slot_vals for f in ("dx", "dy", "rotation"))
-        if constrained:
+            xj, yj = E[li, 2 + 4 * end], E[li, 3 + 4 * end]
+            rot = float(rot_all[li, end])
+            link_rot = {model.links[k].id: float(rot_all[k, ee]) for k, ee in ends}
+        xs_, ys_ = float(xj * Lr / lu), float(yj * Lr / lu)
+        joints_out.append(JointResult(id=jt.id, x=xs_, y=ys_, dx=xs_ - jt.x, dy=ys_ - jt.y, rotation=rot,
+                                      link_rotations=link_rot))
+        if st.grounded[ji] or any((jt.id, f) in slot_vals for f in ("dx", "dy", "rotation")):
             fx = sum((1.0 if ee == 1 else -1.0) * E[k, 8] for k, ee in ends) - slot_vals.get((jt.id, "Fx"), 0.0)
             fy = sum((1.0 if ee == 1 else -1.0) * E[k, 9] for k, ee in ends) - slot_vals.get((jt.id, "Fy"), 0.0)
             mm = 0.0
             if jt.type == "clamped":
                 mm = sum((1.0 if ee == 1 else -1.0) * E[k, 1 + 4 * ee] for k, ee in ends) - slot_vals.get(
                     (jt.id, "M"), 0.0)
-            reactions.append(Reaction.model_construct(joint=jt.id, Fx=float(fx * Fr / fu), Fy=float(fy * Fr / fu),
-                                                      M=float(mm * Mr / units.moment)))
+            reactions.append(Reaction(joint=jt.id, Fx=float(fx * Fr / fu), Fy=float(fy * Fr / fu),
+                                      M=float(mm * Mr / units.moment)))
     unknown = {}
     nl = len(model.links)
     for k, ex in enumerate(model.extras):
@@ -573,7 +648,8 @@ def _build_result(model: Model, prob: Problem, r: IterationResult, reasons: list
         joints=joints_out, links=links_out, reactions=reactions, unknown_loads=unknown,
         warnings=list(model.warnings), checks=[],
     )
-    result.checks = _evaluate_checks(spec, result)
+    if spec.checks:
+        result.checks = _evaluate_checks(spec, result)
     return result
 
 

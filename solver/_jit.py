@@ -1,0 +1,47 @@
+"""Where numba keeps the compiled kernels.
+
+numba's on-disk cache checks only the source file that defines a function, so
+a kernel compiled with another module's function inlined (``_shooting`` calls
+``_kernel``; ``_newton`` calls both) would be loaded stale after that other
+module changed.  The cache directory is therefore keyed by the sources of all
+compiled modules together.  ``NUMBA_CACHE_DIR`` set by the user wins.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import numba
+
+__all__ = ["COMPILED_MODULES", "configure_cache"]
+
+COMPILED_MODULES = ("_kernel.py", "_series.py", "_shooting.py", "_newton.py")
+
+
+def configure_cache() -> str | None:
+    """Point numba's cache at a directory named after the compiled sources; returns it."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha1()
+    for name in COMPILED_MODULES:
+        path = here / name
+        if path.exists():
+            digest.update(path.read_bytes())
+    tag = f"numba-{digest.hexdigest()[:12]}"
+    for base in (here / "__pycache__", Path.home() / ".cache" / "cmech"):
+        target = base / tag
+        try:
+            target.mkdir(parents=True, exist_ok=True)
+            probe = target / ".writable"
+            probe.touch()
+        except OSError:
+            continue
+        numba.config.CACHE_DIR = str(target)  # type: ignore[attr-defined]
+        return str(target)
+    return None
+
+
+configure_cache()
