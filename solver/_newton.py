@@ -129,6 +129,8 @@ def bvls(A, b, lb, ub):  # pragma: no cover - compiled
         elif x[i] >= ub[i]:
             x[i] = ub[i]
             bound[i] = True
+    blocked = np.zeros(n, dtype=np.bool_)  # released, then hit again without progress: keep bound this round
+    released = -1
     for _ in range(BVLS_MAX_ITER):
         # solve for the free variables with the bound ones fixed
         free = np.flatnonzero(~bound)
@@ -159,12 +161,16 @@ def bvls(A, b, lb, ub):  # pragma: no cover - compiled
             if hit >= 0:
                 x[hit] = hit_value
                 bound[hit] = True
+                if alpha > 0.0:
+                    blocked[:] = False
+                elif hit == released:
+                    blocked[hit] = True
                 continue
         # optimal for the current set: release the bound variable whose gradient points inside most
         w = A.T @ (b - A @ x)
         best, release = 0.0, -1
         for j in range(n):
-            if bound[j]:
+            if bound[j] and not blocked[j] and lb[j] < ub[j]:
                 if x[j] <= lb[j] and w[j] > best:
                     best, release = w[j], j
                 elif x[j] >= ub[j] and -w[j] > best:
@@ -172,6 +178,7 @@ def bvls(A, b, lb, ub):  # pragma: no cover - compiled
         if release < 0 or best <= 1e-14 * (1.0 + maxabs(w)):
             return x
         bound[release] = False
+        released = release
     return x
 
 

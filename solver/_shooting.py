@@ -43,6 +43,7 @@ __all__ = ["Discretization", "Problem", "System", "Samples", "DENSE_LIMIT", "sol
 DENSE_LIMIT = 400
 SINGULAR_GROWTH = 1e12  # |x| / (1 + |rhs|) beyond this means a singular Jacobian
 MAX_STEPS = 4000
+_GETRS = scipy.linalg.lapack.dgetrs
 ZERO_LOAD_RESIDUAL = 1e-13  # the undeformed state counts as the zero-load equilibrium below this residual
 FLOW_MEMO = 4  # recent flows kept per problem (line search, step checks and results reuse them)
 
@@ -117,7 +118,9 @@ def solve_linear(J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 
 def solve_factored(lu: tuple, rhs: np.ndarray) -> np.ndarray:
     """Solve with LU factors from ``scipy.linalg.lu_factor`` (same growth check as :func:`solve_linear`)."""
-    x = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
+    x, info = _GETRS(lu[0], lu[1], rhs)  # LAPACK directly: lu_solve's per-call lookup costs more than the solve
+    if info != 0:
+        raise np.linalg.LinAlgError("singular Jacobian")
     if not (maxabs(x) <= SINGULAR_GROWTH * (1.0 + maxabs(rhs))):
         raise np.linalg.LinAlgError("singular Jacobian")
     return x

@@ -375,6 +375,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     limit = opts.time_limit
     run = _Runner(model, method, tol, t0 + limit if limit else math.inf, loads)
     reasons = [ln.reason for ln in model.links]
+    cont_tol = tol
     if warm is not None:
         disc = warm.disc
         reasons = list(warm.reasons) or reasons
@@ -386,13 +387,16 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
             r = run.continuation(prob, None, float(np.max(rho, initial=0.0)), True)
     else:
         rho = load_rates(model, loads)
-        disc = initial_discretization(model, method, max(tol, CONTINUATION_TOL), rho)
+        rho_max = float(np.max(rho, initial=0.0))
+        # a continuation of several load steps runs at CONTINUATION_TOL, a single step directly at tol
+        cont_tol = tol if rho_max <= DIRECT_RATE or not opts.continuation else max(tol, CONTINUATION_TOL)
+        disc = initial_discretization(model, method, cont_tol, rho)
         prob = problem_for(model, disc)
-        r = run.continuation(prob, None, float(np.max(rho, initial=0.0)), opts.continuation)
+        r = run.continuation(prob, None, rho_max, opts.continuation)
     estimate: float | None = None
     verified = disc
     if r.converged and warm is None:
-        if tol < CONTINUATION_TOL:
+        if tol < cont_tol:
             # the continuation ran at CONTINUATION_TOL: a-posteriori steps for tol from the converged state
             rho_post = load_rates(model, loads, r.z, prob)
             tab = disc.tableau
@@ -510,29 +514,54 @@ def _shear_angle(h: float, v: float, psi: np.ndarray, s: float) -> np.ndarray:
 
 @dataclass
 class _ResultStatic:
-    """Per-model parts of a result that do not depend on the solution (computed once)."""
+    """Per-model parts of a result that do not depend on the solution (computed once).
 
-    kappa: np.ndarray                        # (l, 2) undeformed end angles kappa(0), kappa(1)
-    undeformed: list[dict[str, list[float]]]  # per link, spec units
-    attached: list[list[tuple[int, int]]]    # per joint: (link, end) pairs
-    grounded: list[bool]                     # per joint: has a ground support
+    ``E`` below is the flat link end quantities ``E.ravel()`` (l * 10,)."""
+
+    kappa: np.ndarray                          # (l, 2) undeformed end angles kappa(0), kappa(1)
+    undeformed: list[dict[str, list[float]]]   # per link, spec units
+    attached: list[list[tuple[int, int]]]      # per joint: (link, end) pairs
+    joint_xy: np.ndarray                       # (nj, 2) indices into E of each joint's position
+    joint_angle: np.ndarray                    # (nj,) index into the (l, 2) end rotations of the joint's first end
+    react_joints: list[int]                    # joints with a support or prescribed motion
+    react_matrix: np.ndarray                   # (3 nr, l * 10): sum of attached end forces / moments, signed
+    react_slots: np.ndarray                    # (3 nr,) load slot subtracted (Fx, Fy, M), -1 for none
 
 
 def _result_static(model: Model) -> _ResultStatic:
     st = model.static.get("result")
     if st is None:
         lu = model.units.length
+        joints = model.spec.joints
         kappa = np.array([ln.kappa_angle(np.array([0.0, 1.0])) for ln in model.links]).reshape(-1, 2)
         und = []
         for ln in model.links:
             xy = ln.undeformed(MIN_SAMPLES) / lu
             und.append({"x": xy.real.tolist(), "y": xy.imag.tolist()})
-        attached: list[list[tuple[int, int]]] = [[] for _ in model.spec.joints]
+        attached: list[list[tuple[int, int]]] = [[] for _ in joints]
         for ln in model.links:
             attached[ln.start].append((ln.index, 0))
             attached[ln.end].append((ln.index, 1))
-        st = model.static["result"] = _ResultStatic(kappa, und, attached,
-                                                    [jt.ground is not None for jt in model.spec.joints])
+        joint_xy = np.array([[10 * ends[0][0] + 2 + 4 * ends[0][1], 10 * ends[0][0] + 3 + 4 * ends[0][1]]
+                             for ends in attached], dtype=int).reshape(-1, 2)
+        joint_angle = np.array([2 * ends[0][0] + ends[0][1] for ends in attached], dtype=int)
+        slot_of = {(sl.joint, sl.field): k for k, sl in enumerate(model.slots)}
+        react = [ji for ji, jt in enumerate(joints) if jt.ground is not None or any(
+            (jt.id, f) in slot_of for f in ("dx", "dy", "rotation"))]
+        R = np.zeros((3 * len(react), 10 * len(model.links)))
+        rs = np.full(3 * len(react), -1, dtype=int)
+        for r, ji in enumerate(react):
+            jt = joints[ji]
+            for k, e in attached[ji]:
+                sign = 1.0 if e == 1 else -1.0
+                R[3 * r, 10 * k + 8] += sign
+                R[3 * r + 1, 10 * k + 9] += sign
+                if jt.type == "clamped":
+                    R[3 * r + 2, 10 * k + 1 + 4 * e] += sign
+            for q, f in enumerate(("Fx", "Fy", "M")):
+                if f != "M" or jt.type == "clamped":
+                    rs[3 * r + q] = slot_of.get((jt.id, f), -1)
+        st = model.static["result"] = _ResultStatic(kappa, und, attached, joint_xy, joint_angle, react, R, rs)
     return st
 
 
@@ -600,36 +629,28 @@ def _build_result(model: Model, prob: Problem, r: IterationResult, reasons: list
             length=ln.geom.length / lu, segments=disc.segments[ln.index], steps=disc.steps[ln.index],
             max_abs_M=float(max_m[ln.index]), max_stress=stress, samples=samp, undeformed=st.undeformed[ln.index],
         ))
-    slot_vals: dict[tuple[str, str], float] = {}
-    for slot, val in zip(model.slots, w, strict=True):
-        slot_vals[(slot.joint, slot.field)] = float(val)
-    rot_all = np.column_stack([E[:, 0], E[:, 4]]) - st.kappa  # (l, 2) rotation of each link end
-    joints_out = []
+    Ef = E.ravel()
+    rot = (np.column_stack([E[:, 0], E[:, 4]]) - st.kappa).ravel()  # (2 l,) rotation of every link end
+    if model.inverse:
+        # joints of an inverse problem are drawn at their deformed (given) positions
+        jx, jy = model.joint_pos[:, 0] * (Lr / lu), model.joint_pos[:, 1] * (Lr / lu)
+        jrot = np.zeros(len(spec.joints))
+    else:
+        jx, jy = Ef[st.joint_xy[:, 0]] * (Lr / lu), Ef[st.joint_xy[:, 1]] * (Lr / lu)
+        jrot = rot[st.joint_angle]
+    rl, jxl, jyl, jrl = rot.tolist(), jx.tolist(), jy.tolist(), jrot.tolist()
+    ids = [ln.id for ln in model.links]
+    joints_out = [JointResult(id=jt.id, x=jxl[ji], y=jyl[ji], dx=jxl[ji] - jt.x, dy=jyl[ji] - jt.y,
+                              rotation=jrl[ji],
+                              link_rotations={} if model.inverse else {ids[k]: rl[2 * k + e] for k, e in
+                                                                        st.attached[ji]})
+                  for ji, jt in enumerate(spec.joints)]
     reactions = []
-    for ji, jt in enumerate(spec.joints):
-        ends = st.attached[ji]
-        li, end = ends[0]
-        if model.inverse:
-            # joints of an inverse problem are drawn at their deformed (given) positions
-            xj, yj = model.joint_pos[ji]
-            rot = 0.0
-            link_rot: dict[str, float] = {}
-        else:
-            xj, yj = E[li, 2 + 4 * end], E[li, 3 + 4 * end]
-            rot = float(rot_all[li, end])
-            link_rot = {model.links[k].id: float(rot_all[k, ee]) for k, ee in ends}
-        xs_, ys_ = float(xj * Lr / lu), float(yj * Lr / lu)
-        joints_out.append(JointResult(id=jt.id, x=xs_, y=ys_, dx=xs_ - jt.x, dy=ys_ - jt.y, rotation=rot,
-                                      link_rotations=link_rot))
-        if st.grounded[ji] or any((jt.id, f) in slot_vals for f in ("dx", "dy", "rotation")):
-            fx = sum((1.0 if ee == 1 else -1.0) * E[k, 8] for k, ee in ends) - slot_vals.get((jt.id, "Fx"), 0.0)
-            fy = sum((1.0 if ee == 1 else -1.0) * E[k, 9] for k, ee in ends) - slot_vals.get((jt.id, "Fy"), 0.0)
-            mm = 0.0
-            if jt.type == "clamped":
-                mm = sum((1.0 if ee == 1 else -1.0) * E[k, 1 + 4 * ee] for k, ee in ends) - slot_vals.get(
-                    (jt.id, "M"), 0.0)
-            reactions.append(Reaction(joint=jt.id, Fx=float(fx * Fr / fu), Fy=float(fy * Fr / fu),
-                                      M=float(mm * Mr / units.moment)))
+    if st.react_joints:
+        R = st.react_matrix @ Ef - np.where(st.react_slots >= 0, w[np.maximum(st.react_slots, 0)], 0.0)
+        R = (R.reshape(-1, 3) * np.array([Fr / fu, Fr / fu, Mr / units.moment])).tolist()
+        reactions = [Reaction(joint=spec.joints[ji].id, Fx=R[r][0], Fy=R[r][1], M=R[r][2])
+                     for r, ji in enumerate(st.react_joints)]
     unknown = {}
     nl = len(model.links)
     for k, ex in enumerate(model.extras):
