@@ -17,6 +17,7 @@ name           segments              correction
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import ClassVar
@@ -41,6 +42,7 @@ class IterationResult:
     message: str
     full_steps: bool
     jac: np.ndarray | None = None
+    ends: tuple[np.ndarray, np.ndarray] | None = None  # segment end states at the start and at z
 
 
 class Method:
@@ -104,13 +106,19 @@ def iterate(method: Method, system: System, z0: np.ndarray, tol: float, max_iter
     min_damping : float
         Smallest step fraction the line search tries before giving up.
     """
-    n = z0.size
     if bounds is None:
-        bounds = (np.full(n, -np.inf), np.full(n, np.inf))
-    y, status, its, res, full, J = run_iteration(
+        bounds = _unbounded(z0.size)
+    y, status, its, res, full, J, y1_start, y1 = run_iteration(
         np.ascontiguousarray(z0, dtype=float), CORRECTIONS[method.correction], SEARCHES[method.line_search],
         system.angle_mask, float(tol), int(max_iter), bounds[0], bounds[1], float(min_damping), float(t_end),
         system.flow, system.asm, system.load_base, system.load_dir, system.border)
     message = STATUS_MESSAGES[status].format(max_iter=max_iter)
     return IterationResult(y, status in (CONVERGED, ROUNDING), int(its), float(res), message,
-                           bool(full) and status != MAX_ITER, J if J.size else None)
+                           bool(full) and status != MAX_ITER, J if J.size else None, (y1_start, y1))
+
+
+@functools.lru_cache(maxsize=64)
+def _unbounded(n: int) -> tuple[np.ndarray, np.ndarray]:
+    lb = np.full(n, -np.inf)
+    ub = np.full(n, np.inf)
+    return lb, ub

@@ -66,7 +66,8 @@ def _now() -> float:  # pragma: no cover - compiled
 
 @njit(cache=True)
 def evaluate(y, jac, flow, asm, load_base, load_dir, border):  # pragma: no cover - compiled
-    """Residual (m,), Jacobian (m, m) (empty unless ``jac``) and finiteness at ``y``.
+    """Residual (m,), Jacobian (m, m) (empty unless ``jac``), finiteness, and the
+    segment end states (K, 4) at ``y``.
 
     ``flow`` and ``asm`` are a problem's compiled-argument tuples, ``load_base``
     and ``load_dir`` (nr,) the load term ``B_L w`` and its direction, and
@@ -94,7 +95,7 @@ def evaluate(y, jac, flow, asm, load_base, load_dir, border):  # pragma: no cove
             Ja[:nr, n] = -load_dir
             Ja[n, :] = tk
             J = Ja
-    return G, J, ok and maxabs(G) < np.inf
+    return G, J, ok and maxabs(G) < np.inf, y1
 
 
 @njit(cache=True)
@@ -226,21 +227,24 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
         Whether every step was taken undamped.
     J : ndarray, shape (m, m)
         Jacobian at ``y`` (empty if never evaluated there).
+    y1_start, y1 : ndarray, shape (K, 4)
+        Segment end states at ``y0`` and at ``y``.
     """
     y = y0.copy()
     full = True
-    G, J, ok = evaluate(y, True, flow, asm, load_base, load_dir, border)
+    G, J, ok, y1 = evaluate(y, True, flow, asm, load_base, load_dir, border)
+    y1_start = y1
     if not ok:
-        return y, OVERFLOW, 0, np.inf, False, J
+        return y, OVERFLOW, 0, np.inf, False, J, y1_start, y1
     for it in range(1, max_iter + 1):
         res = maxabs(G)
         if res <= tol:
-            return y, CONVERGED, it - 1, res, full, J
+            return y, CONVERGED, it - 1, res, full, J, y1_start, y1
         if t_end < np.inf and _now() > t_end:
-            return y, TIME_LIMIT, it - 1, res, False, J
+            return y, TIME_LIMIT, it - 1, res, False, J, y1_start, y1
         dy, usable = _correction(kind, J, G, y, lb, ub)
         if not usable:
-            return y, SINGULAR, it - 1, res, False, J
+            return y, SINGULAR, it - 1, res, False, J, y1_start, y1
         big = 0.0
         for i in range(dy.shape[0]):
             if angle_mask[i] and abs(dy[i]) > big:
@@ -251,7 +255,7 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
         f0 = _merit(G)
         slope = min(float(G @ (J @ dy)), -1e-300)
         beta = 0.0
-        Gn, Jn = G, J
+        Gn, Jn, y1n = G, J, y1
         if search == 1:
             # thesis 2.2.1: three trial steps, the parabola's minimum in [b1, b3], else the best trial
             b1, b2, b3 = QUAD_BETAS
@@ -277,26 +281,26 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
                     if fv < bestf:
                         best, bestf = vert, fv
                 if best > 0.0:
-                    Gn, Jn, okn = evaluate(y + best * dy, True, flow, asm, load_base, load_dir, border)
+                    Gn, Jn, okn, y1n = evaluate(y + best * dy, True, flow, asm, load_base, load_dir, border)
                     if okn:
                         beta = best
         if beta == 0.0:
             b = 1.0
             while b >= min_damping:
-                Gn, Jn, okn = evaluate(y + b * dy, True, flow, asm, load_base, load_dir, border)
+                Gn, Jn, okn, y1n = evaluate(y + b * dy, True, flow, asm, load_base, load_dir, border)
                 if okn and _merit(Gn) <= f0 + ARMIJO * b * slope:
                     beta = b
                     break
                 b *= BACKTRACK
         if beta == 0.0:
-            return y, LINE_SEARCH, it, res, False, J
+            return y, LINE_SEARCH, it, res, False, J, y1_start, y1
         if beta < 1.0:
             full = False
         step = beta * dy
         y = y + step
-        G, J = Gn, Jn
+        G, J, y1 = Gn, Jn, y1n
         if maxabs(step) <= STAGNATION * (1.0 + maxabs(y)):
             res = maxabs(G)
-            return y, (ROUNDING if res <= ROUNDING_FACTOR * tol else STAGNATED), it, res, full, J
+            return y, (ROUNDING if res <= ROUNDING_FACTOR * tol else STAGNATED), it, res, full, J, y1_start, y1
     res = maxabs(G)
-    return y, (CONVERGED if res <= tol else MAX_ITER), max_iter, res, full, J
+    return y, (CONVERGED if res <= tol else MAX_ITER), max_iter, res, full, J, y1_start, y1

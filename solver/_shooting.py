@@ -358,6 +358,10 @@ class Problem:
             self._remember(key, y1)
         return y1
 
+    def remember(self, z: np.ndarray, y1: np.ndarray) -> None:
+        """Memoize the end states ``y1`` (K, 4) of ``z`` for :meth:`end_states`."""
+        self._remember(z.tobytes(), y1)
+
     def _remember(self, key: bytes, y1: np.ndarray) -> None:
         if len(self._memo) >= FLOW_MEMO:
             self._memo.pop(next(iter(self._memo)))

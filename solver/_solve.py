@@ -205,6 +205,9 @@ class _Runner:
         r = iterate(self.method, prob.system(lam, self.loads), z0, res_tol or _residual_tol(self.tol), max_iter,
                     bounds, self.t_end, min_damping)
         self.iterations += r.iterations
+        if r.ends is not None:  # the branch checks look at these end states again
+            prob.remember(z0, r.ends[0])
+            prob.remember(r.z, r.ends[1])
         return r
 
     def tangent(self, prob: Problem, r: IterationResult) -> np.ndarray | None:

@@ -228,7 +228,7 @@ def test_bordered_jacobian_against_finite_differences():
     ds = 0.05
     s = prob.system(BORDER_LAMBDA, w0, direction=dw, border=(t, yk, ds))
     y = yk + 0.05 * rng.standard_normal(n + 1)
-    G, J, ok = evaluate(y, True, s.flow, s.asm, s.load_base, s.load_dir, s.border)
+    G, J, ok, _ = evaluate(y, True, s.flow, s.asm, s.load_base, s.load_dir, s.border)
     assert ok and G.shape == (n + 1,) and J.shape == (n + 1, n + 1)
     # residual: the plain system at loads w0 + mu dw, then the arc-length row
     Gz = prob.residual_jacobian(y[:n], BORDER_LAMBDA, w0 + y[n] * dw, jacobian=False)[0]
@@ -268,7 +268,7 @@ def test_quadratic_line_search_never_increases_merit(pid, k):
     merits = [merit(z0)]
     status = -1
     for max_iter in range(1, 41):
-        y, status, its, res, full, J = run_iteration(
+        y, status, its, res, full, J, _, _ = run_iteration(
             z0, CORRECTIONS[meth.correction], SEARCHES[meth.line_search], s.angle_mask, tol, max_iter,
             np.full(n, -INF), np.full(n, INF), 2.0**-14, INF, s.flow, s.asm, s.load_base, s.load_dir, s.border)
         merits.append(merit(y))
