@@ -55,10 +55,18 @@ class Tableau:
     b: np.ndarray
     c: np.ndarray
     order: int
+    series: int = 0  # > 0: not Runge-Kutta but the power series of this degree per step (thesis App. D)
 
     @property
     def stages(self) -> int:
         return len(self.b)
+
+
+def _series_rule(degree: int) -> Tableau:
+    """The power series method of degree ``degree`` as a registry entry: one "stage" at the step
+    start (where the constant curvature is read); it converges with order ``degree - 1`` in the
+    steps (``m`` comes from the derivative of the truncated series, see :mod:`solver._series`)."""
+    return Tableau(f"series{degree}", np.zeros((1, 1)), np.ones(1), np.zeros(1), degree - 1, series=degree)
 
 
 def _square(a: np.ndarray, s: int) -> np.ndarray:
@@ -83,7 +91,10 @@ INTEGRATORS: dict[str, Tableau] = {
         "dop853", _square(np.asarray(DOP853.A, float), DOP853.n_stages), np.asarray(DOP853.B, float),
         np.asarray(DOP853.C[: DOP853.n_stages], float), 8,
     ),
+    **{f"series{d}": _series_rule(d) for d in range(2, 8)},
 }
+"""Segment integrators by name: explicit Runge-Kutta tableaux and the power series of App. D
+(``series2`` .. ``series7``: straight or circular-arc links of uniform section, elastica only)."""
 
 
 @njit(cache=True)

@@ -53,6 +53,7 @@ Accuracy notes (measured, see ``tests/test_series.py``):
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -75,6 +76,7 @@ DEFAULT_GAUSS_POINTS = 12
 """Gauss-Legendre points per step used by :func:`series_flow` unless told otherwise."""
 
 
+@functools.lru_cache(maxsize=16)
 def gauss_rule(q: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on ``[-1, 1]``.
 

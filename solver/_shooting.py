@@ -36,6 +36,7 @@ from numba import njit
 
 from ._kernel import MODE_FORWARD, MODE_INVERSE, Tableau, _flow_segment
 from ._model import N_E, Model
+from ._series import DEFAULT_GAUSS_POINTS, flow_segments_series, gauss_rule
 from ._shapes import gauss_legendre_panels
 
 __all__ = ["Discretization", "Problem", "System", "Samples", "DENSE_LIMIT", "solve_linear", "maxabs", "maxabs_masked"]
@@ -74,6 +75,20 @@ class Discretization:
 
     def with_shear(self, shear: tuple[float, ...]) -> Discretization:
         return Discretization(self.segments, self.steps, shear, self.tableau)
+
+
+def _check_series_link(ln, inverse: bool, shear: float, name: str) -> None:
+    """The power series flow needs constant curvature, a uniform section, no shear, forward mode."""
+    from ._spec import SpecError
+
+    u = np.linspace(0.0, 1.0, 17)
+    curv = ln.geom.deta(u)
+    why = ("inverse analyses" if inverse else "shear (Timoshenko)" if shear > 0 else
+           "a varying curvature" if float(np.ptp(curv)) > 1e-9 * (1.0 + float(np.max(np.abs(curv)))) else
+           "a varying section" if float(np.ptp(ln.irat(u))) > 1e-12 else "")
+    if why:
+        raise SpecError([(f"links[{ln.index}]", f"integrator {name!r} (power series, thesis App. D) does not "
+                          f"handle {why} (link {ln.id!r}); use a Runge-Kutta integrator such as 'dop853'")])
 
 
 @dataclass(frozen=True)
@@ -238,6 +253,8 @@ class Problem:
             else:
                 self.aux[row, :n, :, 0] = ln.geom.deta(u)
             self.aux[row, :n, :, 1] = ln.irat(u)
+            if tab.series:
+                _check_series_link(ln, self.model.inverse, self.disc.shear[ln.index], tab.name)
 
     def _setup_rigid(self) -> None:
         links = self.model.links
@@ -275,7 +292,10 @@ class Problem:
                           self.match_rows.astype(np.int64), match_cols.astype(np.int64), J0, B_end, end_rows,
                           self.end_cols.astype(np.int64))
         tab = self.disc.tableau
-        self._flow_args = (self.par, self.aux, self.nsteps, tab.A, tab.b, self.el.astype(np.int64),
+        gn, gw = gauss_rule(DEFAULT_GAUSS_POINTS if tab.series else 1)
+        curv = np.ascontiguousarray(self.aux[:, 0, 0, 0]) if len(self.el) else np.zeros(0)
+        self._flow_args = (np.int64(tab.series), curv, gn, gw, self.par, self.aux, self.nsteps, tab.A, tab.b,
+                           self.el.astype(np.int64),
                            self.rg.astype(np.int64), self.start_cols.astype(np.int64), self.hv_cols.astype(np.int64),
                            np.ascontiguousarray(self.rigid_chord.real), np.ascontiguousarray(self.rigid_chord.imag),
                            self.rigid_kappa0, self.rigid_turn)
@@ -495,11 +515,13 @@ class _SampleLayout:
 
 # ------------------------------------------------------------------ compiled evaluation
 @njit(cache=True)
-def _all_flows(z, sens, record, par, aux, nsteps, A, b, el, rg, start_cols, hv_cols, chord_x, chord_y, kappa0,
-               turn):  # pragma: no cover - compiled
+def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps, A, b, el, rg, start_cols, hv_cols,
+               chord_x, chord_y, kappa0, turn):  # pragma: no cover - compiled
     """End states ``y1`` (K, 4) and sensitivities ``S`` (K, 4, 6) of every segment
-    (compliant: the RK kernel; rigid: analytic), compliant paths (Ke, nmax + 1, 4)
-    when ``record``, and whether everything is finite."""
+    (compliant: the RK kernel, or the power series of degree ``series`` > 0 with the
+    constant curvatures ``curv`` (Ke,) and Gauss rule ``gnodes, gweights``; rigid:
+    analytic), compliant paths (Ke, nmax + 1, 4) when ``record``, and whether
+    everything is finite."""
     K = start_cols.shape[0]
     y1 = np.empty((K, 4))
     S = np.zeros((K, 4, 6))
@@ -516,9 +538,17 @@ def _all_flows(z, sens, record, par, aux, nsteps, A, b, el, rg, start_cols, hv_c
     Se = np.zeros((ke, 4, 6))
     path = np.zeros((ke, aux.shape[1] + 1 if record else 1, 4))
     ok = True
+    if series > 0 and ke > 0:
+        y1e, Se, path_s, oks = flow_segments_series(par, y0e, hve, curv, nsteps, series, gnodes, gweights, record)
+        if record:
+            path[:, : path_s.shape[1]] = path_s
+        for r in range(ke):
+            ok = ok and oks[r]
+    else:
+        for r in range(ke):
+            if not _flow_segment(r, par, y0e, hve, aux, nsteps, A, b, record, sens, y1e, Se, path):
+                ok = False
     for r in range(ke):
-        if not _flow_segment(r, par, y0e, hve, aux, nsteps, A, b, record, sens, y1e, Se, path):
-            ok = False
         k = el[r]
         y1[k] = y1e[r]
         S[k] = Se[r]

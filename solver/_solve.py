@@ -30,7 +30,16 @@ from ._kernel import _shear as shear_angle
 from ._methods import METHODS, MIN_DAMPING, IterationResult, Method, iterate
 from ._model import Model, build_model
 from ._result import CheckResult, JointResult, LinkResult, LinkSamples, Reaction, Result
-from ._shooting import Discretization, Problem, maxabs, maxabs_masked, solve_factored, solve_linear, step_doubling
+from ._shooting import (
+    MAX_STEPS,
+    Discretization,
+    Problem,
+    maxabs,
+    maxabs_masked,
+    solve_factored,
+    solve_linear,
+    step_doubling,
+)
 from ._spec import Spec, load_spec
 
 __all__ = ["solve", "solve_model", "SolveState", "warm_up"]
@@ -137,7 +146,8 @@ def _link_shape_rates(model: Model) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _steps_for(rho_segment: float, tol: float, order: int) -> int:
-    return max(MIN_STEPS, math.ceil(STEP_FACTOR * max(rho_segment, 1.0) * tol ** (-1.0 / order)))
+    want = STEP_FACTOR * max(rho_segment, 1.0) * tol ** (-1.0 / order)
+    return int(max(MIN_STEPS, min(MAX_STEPS, math.ceil(want))))
 
 
 def problem_for(model: Model, disc: Discretization) -> Problem:
@@ -409,7 +419,12 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 disc = disc.with_steps(want)
                 prob = problem_for(model, disc)
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
-        if r.converged and opts.model == "auto" and any(ln.shear_available > 0 for ln in model.links):
+        if r.converged and opts.model == "auto" and disc.tableau.series and any(
+                ln.shear_available > 0 for ln in model.links):
+            for ln in model.links:
+                if not ln.rigid and ln.shear_available > 0:
+                    reasons[ln.index] = f"auto: integrator {disc.tableau.name} (power series) is elastica only"
+        elif r.converged and opts.model == "auto" and any(ln.shear_available > 0 for ln in model.links):
             est = _shear_estimates(model, prob, r.z)
             shear = list(disc.shear)
             for ln in model.links:

@@ -255,3 +255,43 @@ def test_kernel_entry_point_takes_explicit_rule():
     b = series_flow(_unit_par(), y0, hv, np.zeros(1), np.array([4]), 5, gauss_points=5)
     for u, w in zip(a, b, strict=True):
         np.testing.assert_array_equal(u, w)
+
+
+# --------------------------------------------------------------------------- through solve()
+# The power series as a solver integrator ("series2".."series7"), against closed forms.
+import copy  # noqa: E402
+
+from specs import cantilever  # noqa: E402
+
+from solver import SpecError, solve  # noqa: E402
+
+
+@pytest.mark.parametrize("lam", [0.5, 1.5, 2.0])
+def test_solve_end_moment_series2_is_exact(lam):
+    """App. D Ex. 1: under an end moment lam pi EI/L the 2nd-order series is exact (circle)."""
+    M = lam * math.pi
+    r = solve(cantilever(P=0.0, M=M, tol=1e-10, integrator="series2"))
+    assert r.converged, r.message
+    x, y, _ = (float(np.asarray(a).ravel()[0]) for a in circle_under_end_moment(M, 1.0, 1.0, np.array([1.0])))
+    tip = r.joint("J2")
+    assert math.hypot(tip.x - x, tip.y - y) < 1e-9
+
+
+@pytest.mark.parametrize("integrator", ["series5", "series7"])
+@pytest.mark.parametrize("tol", [1e-4, 1e-7])
+def test_solve_cantilever_series_meets_tol(integrator, tol):
+    x, y, _ = cantilever_tip(3.0, math.pi / 2)
+    r = solve(cantilever(P=3.0, tol=tol, integrator=integrator))
+    assert r.converged, r.message
+    tip = r.joint("J2")
+    assert math.hypot(tip.x - x, tip.y - y) <= tol
+    assert r.error_estimate is not None and r.error_estimate <= tol
+
+
+def test_solve_series_rejects_tapered_link():
+    spec = cantilever(P=1.0, tol=1e-6, integrator="series5")
+    spec = copy.deepcopy(spec)
+    spec["links"][0]["taper"] = 0.5
+    with pytest.raises(SpecError) as exc:
+        solve(spec)
+    assert "links[0]" in str(exc.value) and "dop853" in str(exc.value)

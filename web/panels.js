@@ -271,7 +271,7 @@ function specForm(f, store, u) {
     f.select("method", "solver.method", sv.method || "gmsm", { gmsm: "gmsm (multiple shooting)", gsm: "gsm (single shooting)", "bounded-gn": "bounded-gn" }, setSolver("method")),
     f.number("tol", "solver.tol", sv.tol, "", setSolver("tol")),
     f.select("model", "solver.model", sv.model || "auto", { auto: "auto", elastica: "elastica", timoshenko: "timoshenko" }, setSolver("model")),
-    f.select("integrator", "solver.integrator", sv.integrator || "dop853", { dop853: "dop853", dopri5: "dopri5", rk4: "rk4" }, setSolver("integrator")),
+    f.select("integrator", "solver.integrator", sv.integrator || "dop853", { dop853: "dop853", dopri5: "dopri5", rk4: "rk4", series5: "series5 (power series, App. D)", series7: "series7 (power series, App. D)" }, setSolver("integrator")),
     f.number("segments", "solver.segments", sv.segments, "", setSolver("segments", Math.round)),
     f.number("steps", "solver.steps", sv.steps, "", setSolver("steps", Math.round)),
     f.number("max iterations", "solver.max_iterations", sv.max_iterations, "", setSolver("max_iterations", Math.round)),
