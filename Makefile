@@ -9,17 +9,25 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[dev,bench]'
+	$(PY) -m pip install -q -e '.[dev,bench,peers]' || { \
+	  echo "optional extra 'peers' (openseespy) did not install: OpenSees benchmarks will be skipped"; \
+	  $(PY) -m pip install -q -e '.[dev,bench]'; }
 	touch $(STAMP)
 
 venv: $(STAMP)
 
-# Debian packages: chromium for the browser tests (root, or sudo; skipped tests say so otherwise).
+# Debian packages: chromium for the browser tests, libblas3 and liblapack3 for openseespy (the OpenSees
+# benchmark peer); root, or sudo; skipped tests say so otherwise.
 sysdeps:
 	@command -v chromium >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; \
 	  elif command -v sudo >/dev/null 2>&1; then sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; \
 	  else echo "chromium missing and no root: browser tests will be skipped"; fi; }
+	@{ ldconfig -p 2>/dev/null || /sbin/ldconfig -p; } | grep -q 'libblas\.so\.3 ' && \
+	  { ldconfig -p 2>/dev/null || /sbin/ldconfig -p; } | grep -q 'liblapack\.so\.3 ' || { \
+	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libblas3 liblapack3; \
+	  elif command -v sudo >/dev/null 2>&1; then sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libblas3 liblapack3; \
+	  else echo "libblas3/liblapack3 missing and no root: OpenSees peer tests will be skipped"; fi; }
 
 # The main job: the editor with the default example (thesis six-bar) at http://127.0.0.1:8000/
 run: $(STAMP)
