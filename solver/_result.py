@@ -2,11 +2,29 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
 
-__all__ = ["Result", "JointResult", "LinkResult", "LinkSamples", "Reaction", "CheckResult"]
+__all__ = ["Result", "JointResult", "LinkResult", "LinkSamples", "Reaction", "CheckResult", "trusted"]
+
+_M = TypeVar("_M", bound=BaseModel)
+
+
+def trusted(cls: type[_M], **values: Any) -> _M:
+    """An instance of ``cls`` from values the solver computed itself: no validation.
+
+    What :meth:`BaseModel.model_construct` does, without its per-field
+    bookkeeping (a result has dozens of these objects; this is ~3x cheaper).
+    Every field must be given; ``tests/test_result.py`` checks that the
+    instances equal validated ones and serialize the same."""
+    ordered = {k: values[k] for k in cls.model_fields}  # field order: what serialization and repr follow
+    obj = cls.__new__(cls)
+    object.__setattr__(obj, "__dict__", ordered)
+    object.__setattr__(obj, "__pydantic_fields_set__", set(ordered))
+    object.__setattr__(obj, "__pydantic_extra__", None)
+    object.__setattr__(obj, "__pydantic_private__", None)
+    return obj
 
 
 class _Out(BaseModel):

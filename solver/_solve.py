@@ -29,7 +29,8 @@ from ._kernel import INTEGRATORS
 from ._kernel import _shear as shear_angle
 from ._methods import METHODS, MIN_DAMPING, IterationResult, Method, iterate
 from ._model import Model, build_model
-from ._result import CheckResult, JointResult, LinkResult, LinkSamples, Reaction, Result
+from ._post import FIELDS, sample_fields
+from ._result import CheckResult, JointResult, LinkResult, LinkSamples, Reaction, Result, trusted
 from ._shooting import (
     MAX_STEPS,
     Discretization,
@@ -544,6 +545,8 @@ class _ResultStatic:
     react_joints: list[int]                    # joints with a support or prescribed motion
     react_matrix: np.ndarray                   # (3 nr, l * 10): sum of attached end forces / moments, signed
     react_slots: np.ndarray                    # (3 nr,) load slot subtracted (Fx, Fy, M), -1 for none
+    start_xy: np.ndarray                       # (l, 2) scaled start joint of every link
+    ell: np.ndarray                            # (l,) scaled link lengths
 
 
 def _result_static(model: Model) -> _ResultStatic:
@@ -579,7 +582,10 @@ def _result_static(model: Model) -> _ResultStatic:
             for q, f in enumerate(("Fx", "Fy", "M")):
                 if f != "M" or jt.type == "clamped":
                     rs[3 * r + q] = slot_of.get((jt.id, f), -1)
-        st = model.static["result"] = _ResultStatic(kappa, und, attached, joint_xy, joint_angle, react, R, rs)
+        start_xy = np.array([model.joint_pos[ln.start] for ln in model.links], dtype=float).reshape(-1, 2)
+        ell = np.array([ln.ell for ln in model.links], dtype=float)
+        st = model.static["result"] = _ResultStatic(kappa, und, attached, joint_xy, joint_angle, react, R, rs,
+                                                    start_xy, ell)
     return st
 
 
@@ -599,35 +605,16 @@ def _build_result(model: Model, prob: Problem, r: IterationResult, reasons: list
     w = model.load_values if loads is None else loads
     off = smp.offsets
     sls = [slice(int(off[i]), int(off[i + 1])) for i in range(len(model.links))]
-    H = E[smp.link_of, 8]
-    Vh = E[smp.link_of, 9]
-    psi = smp.sigma if not model.inverse else np.concatenate(
-        [ln.psi_known(smp.u[sls[ln.index]]) for ln in model.links])  # type: ignore[misc]
-    th = psi.copy()
-    for ln in model.links:
-        if disc.shear[ln.index] > 0:
-            sl = sls[ln.index]
-            th[sl] = psi[sl] + _shear_angle(E[ln.index, 8], E[ln.index, 9], psi[sl], disc.shear[ln.index])
-    c, sn = np.cos(th), np.sin(th)
-    N = (H * c + Vh * sn) * (Fr / fu)
-    V = (Vh * c - H * sn) * (Fr / fu)
-    M = smp.m * (Mr / mu)
-    if model.inverse:
-        pos = np.empty(th.size, dtype=complex)
-        for ln in model.links:
-            sl = sls[ln.index]
-            e, u = np.exp(1j * th[sl]), smp.u[sl]
-            pos[sl] = complex(*model.joint_pos[ln.start]) + ln.ell * np.concatenate(
-                [[0.0], np.cumsum(0.5 * (e[1:] + e[:-1]) * np.diff(u))])
-        xs, ys = pos.real, pos.imag
-    else:
-        xs, ys = smp.x, smp.y
-    max_m = np.maximum.reduceat(np.abs(M), off[:-1]) if M.size else np.zeros(0)
-    cols = {"u": smp.u.tolist(), "x": (xs * (Lr / lu)).tolist(), "y": (ys * (Lr / lu)).tolist(),
-            "psi": psi.tolist(), "theta": th.tolist(), "M": M.tolist(), "N": N.tolist(), "V": V.tolist()}
+    psi_known = np.concatenate([ln.psi_known(smp.u[sls[ln.index]]) for ln in model.links]) if (  # type: ignore[misc]
+        model.inverse) else smp.sigma
+    arr, max_m = sample_fields(smp.u, smp.sigma, smp.m, smp.x, smp.y, smp.link_of, off, E,
+                               np.asarray(disc.shear, dtype=float), psi_known, model.inverse, st.start_xy, st.ell,
+                               Lr / lu, Fr / fu, Mr / mu)
+    cols = dict(zip(FIELDS, arr.tolist(), strict=True))
     if model.inverse:
         cols |= {"eta": smp.sigma.tolist(), "x0": (smp.x * (Lr / lu)).tolist(),
                  "y0": (smp.y * (Lr / lu)).tolist()}
+    M, N = arr[5], arr[6]
     links_out = []
     for ln in model.links:
         sl = sls[ln.index]
@@ -640,10 +627,10 @@ def _build_result(model: Model, prob: Problem, r: IterationResult, reasons: list
             if sec.area is not None:
                 sig = sig + np.abs(N[sl]) / sec.area
             stress = float(np.max(sig))
-        samp = LinkSamples(**{k: col[sl] for k, col in cols.items()})
-        links_out.append(LinkResult(
-            id=ln.id, model="rigid" if ln.rigid else ("timoshenko" if shear > 0 else "elastica"),
-            reason=reasons[ln.index], h=E[ln.index, 8] * Fr / fu, v=E[ln.index, 9] * Fr / fu,
+        samp = trusted(LinkSamples, **({"eta": None, "x0": None, "y0": None} | {k: col[sl] for k, col in cols.items()}))
+        links_out.append(trusted(
+            LinkResult, id=ln.id, model="rigid" if ln.rigid else ("timoshenko" if shear > 0 else "elastica"),
+            reason=reasons[ln.index], h=float(E[ln.index, 8] * Fr / fu), v=float(E[ln.index, 9] * Fr / fu),
             length=ln.geom.length / lu, segments=disc.segments[ln.index], steps=disc.steps[ln.index],
             max_abs_M=float(max_m[ln.index]), max_stress=stress, samples=samp, undeformed=st.undeformed[ln.index],
         ))
@@ -658,7 +645,7 @@ def _build_result(model: Model, prob: Problem, r: IterationResult, reasons: list
         jrot = rot[st.joint_angle]
     rl, jxl, jyl, jrl = rot.tolist(), jx.tolist(), jy.tolist(), jrot.tolist()
     ids = [ln.id for ln in model.links]
-    joints_out = [JointResult(id=jt.id, x=jxl[ji], y=jyl[ji], dx=jxl[ji] - jt.x, dy=jyl[ji] - jt.y,
+    joints_out = [trusted(JointResult, id=jt.id, x=jxl[ji], y=jyl[ji], dx=jxl[ji] - jt.x, dy=jyl[ji] - jt.y,
                               rotation=jrl[ji],
                               link_rotations={} if model.inverse else {ids[k]: rl[2 * k + e] for k, e in
                                                                         st.attached[ji]})
@@ -667,7 +654,7 @@ def _build_result(model: Model, prob: Problem, r: IterationResult, reasons: list
     if st.react_joints:
         R = st.react_matrix @ Ef - np.where(st.react_slots >= 0, w[np.maximum(st.react_slots, 0)], 0.0)
         R = (R.reshape(-1, 3) * np.array([Fr / fu, Fr / fu, Mr / units.moment])).tolist()
-        reactions = [Reaction(joint=spec.joints[ji].id, Fx=R[r][0], Fy=R[r][1], M=R[r][2])
+        reactions = [trusted(Reaction, joint=spec.joints[ji].id, Fx=R[r][0], Fy=R[r][1], M=R[r][2])
                      for r, ji in enumerate(st.react_joints)]
     unknown = {}
     nl = len(model.links)

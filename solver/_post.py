@@ -1,0 +1,88 @@
+"""Compiled post-processing: the sampled link fields of a result in spec units."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._kernel import _shear
+
+__all__ = ["FIELDS", "sample_fields"]
+
+FIELDS = ("u", "x", "y", "psi", "theta", "M", "N", "V")
+"""Rows of :func:`sample_fields`' output, the :class:`~solver._result.LinkSamples` lists."""
+
+
+@njit(cache=True)
+def sample_fields(u, sigma, m, x, y, link_of, offsets, E, shear, psi_known, inverse, start_xy, ell,
+                  to_length, to_force, to_moment):  # pragma: no cover - compiled
+    """Fields along all links (flat, link ``k`` owns ``[offsets[k], offsets[k+1])``).
+
+    Parameters
+    ----------
+    u, sigma, m, x, y : ndarray, shape (N,)
+        Sampled states (scaled units, see :class:`solver._shooting.Samples`).
+    link_of : ndarray of int, shape (N,)
+    offsets : ndarray of int, shape (l + 1,)
+    E : ndarray, shape (l, 10)
+        Link end quantities (``h, v`` in columns 8, 9).
+    shear : ndarray, shape (l,)
+        Scaled ``kappa G A`` of Timoshenko links, 0 for the elastica.
+    psi_known : ndarray, shape (N,)
+        Inverse analyses: the given deformed angle (unused otherwise).
+    inverse : bool
+    start_xy : ndarray, shape (l, 2)
+        Inverse analyses: the (given) start joint of every link.
+    ell : ndarray, shape (l,)
+    to_length, to_force, to_moment : float
+        Factors from scaled to spec units.
+
+    Returns
+    -------
+    out : ndarray, shape (8, N)
+        Rows :data:`FIELDS`: ``u``, position ``x, y``, section angle ``psi``, tangent angle
+        ``theta = psi + gamma``, moment ``M``, axial force ``N = h cos th + v sin th`` and
+        shear force ``V = v cos th - h sin th``.
+    max_abs_M : ndarray, shape (l,)
+    """
+    n = u.shape[0]
+    nl = offsets.shape[0] - 1
+    out = np.empty((8, n))
+    max_m = np.zeros(nl)
+    for i in range(n):
+        k = link_of[i]
+        h = E[k, 8]
+        v = E[k, 9]
+        p = psi_known[i] if inverse else sigma[i]
+        th = p
+        if shear[k] > 0.0:
+            th = p + _shear(h, v, p, shear[k])[0]
+        c = math.cos(th)
+        s = math.sin(th)
+        out[0, i] = u[i]
+        out[3, i] = p
+        out[4, i] = th
+        mi = m[i] * to_moment
+        out[5, i] = mi
+        if abs(mi) > max_m[k]:
+            max_m[k] = abs(mi)
+        out[6, i] = (h * c + v * s) * to_force
+        out[7, i] = (v * c - h * s) * to_force
+        out[1, i] = x[i] * to_length
+        out[2, i] = y[i] * to_length
+    if inverse:
+        # the deformed shape from the given angle (trapezoidal rule), from the link's start joint
+        for k in range(nl):
+            a, b = offsets[k], offsets[k + 1]
+            px, py = start_xy[k, 0], start_xy[k, 1]
+            out[1, a] = px * to_length
+            out[2, a] = py * to_length
+            for i in range(a + 1, b):
+                du = u[i] - u[i - 1]
+                px += ell[k] * 0.5 * (math.cos(out[4, i]) + math.cos(out[4, i - 1])) * du
+                py += ell[k] * 0.5 * (math.sin(out[4, i]) + math.sin(out[4, i - 1])) * du
+                out[1, i] = px * to_length
+                out[2, i] = py * to_length
+    return out, max_m
