@@ -23,7 +23,9 @@ def trusted(cls: type[_M], **values: Any) -> _M:
     object.__setattr__(obj, "__dict__", ordered)
     object.__setattr__(obj, "__pydantic_fields_set__", set(ordered))
     object.__setattr__(obj, "__pydantic_extra__", None)
-    object.__setattr__(obj, "__pydantic_private__", None)
+    private = cls.__private_attributes__
+    object.__setattr__(obj, "__pydantic_private__",
+                       {k: a.get_default() for k, a in private.items()} if private else None)
     return obj
 
 

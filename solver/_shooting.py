@@ -389,11 +389,7 @@ class Problem:
 
     def end_quantities(self, z: np.ndarray, y1: np.ndarray) -> np.ndarray:
         """Link end quantities ``E``, shape (l, 10) (see :data:`solver._model.E_NAMES`)."""
-        E = np.empty((self.nl, N_E))
-        E[:, 0:4] = z[self.link_cols]
-        E[:, 4:8] = y1[self.last_seg]
-        E[:, 8:10] = z[self.link_hv]
-        return E
+        return _end_quantities(z, y1, self._asm_args)
 
     def residual_jacobian(self, z: np.ndarray, lam: float, loads: np.ndarray | None = None,
                           jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None, bool]:
@@ -414,6 +410,9 @@ class Problem:
         lay = self._sample_layout()
         _, _, path, _ = self.flows(z, record=True, sens=False)
         st = path.reshape(-1, 4)[lay.gather] if len(lay.gather) else np.zeros((0, 4))
+        if len(self.rg) == 0:  # all compliant: the gathered path is the whole sample set
+            stt = st.T
+            return Samples(lay.u, stt[0], stt[1], stt[2], stt[3], lay.offsets, lay.link_of)
         n = lay.u.size
         sigma, m, x, y = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         el = lay.elastic

@@ -652,10 +652,14 @@ def _build_result(model: Model, prob: Problem, r: IterationResult, reasons: list
                   for ji, jt in enumerate(spec.joints)]
     reactions = []
     if st.react_joints:
-        R = st.react_matrix @ Ef - np.where(st.react_slots >= 0, w[np.maximum(st.react_slots, 0)], 0.0)
-        R = (R.reshape(-1, 3) * np.array([Fr / fu, Fr / fu, Mr / units.moment])).tolist()
-        reactions = [trusted(Reaction, joint=spec.joints[ji].id, Fx=R[r][0], Fy=R[r][1], M=R[r][2])
-                     for r, ji in enumerate(st.react_joints)]
+        R = (st.react_matrix @ Ef).tolist()
+        wl = w.tolist()
+        for q, k in enumerate(st.react_slots.tolist()):
+            if k >= 0:
+                R[q] -= wl[k]
+        ff, mf = Fr / fu, Mr / units.moment
+        reactions = [trusted(Reaction, joint=spec.joints[ji].id, Fx=R[3 * r] * ff, Fy=R[3 * r + 1] * ff,
+                             M=R[3 * r + 2] * mf) for r, ji in enumerate(st.react_joints)]
     unknown = {}
     nl = len(model.links)
     for k, ex in enumerate(model.extras):
@@ -667,8 +671,8 @@ def _build_result(model: Model, prob: Problem, r: IterationResult, reasons: list
     message = r.message
     if r.converged and estimate is not None and estimate > tol:
         message = f"converged, but the error estimate {estimate:.2g} exceeds tol {tol:.0e}"
-    result = Result.model_construct(
-        name=spec.name, status=status, message=message, residual=r.residual, iterations=run.iterations,
+    result = trusted(
+        Result, name=spec.name, status=status, message=message, residual=r.residual, iterations=run.iterations,
         time=elapsed, method=method, analysis=spec.analysis, tol=tol, error_estimate=estimate,
         load_steps=run.load_steps, units={"length": spec.units.length, "force": spec.units.force},
         joints=joints_out, links=links_out, reactions=reactions, unknown_loads=unknown,

@@ -17,6 +17,8 @@ def test_trusted_objects_equal_validated_ones():
         res = solve(spec)
         again = _revalidated(res)
         assert again.model_dump() == res.model_dump()
+        assert again.model_dump_json() == res.model_dump_json()
+        assert res.model_fields_set == set(Result.model_fields) and res._state is not None
         for cls, objs in ((LinkSamples, [ln.samples for ln in res.links]), (LinkResult, res.links),
                           (JointResult, res.joints), (Reaction, res.reactions)):
             for obj in objs:
