@@ -18,15 +18,22 @@ def trusted(cls: type[_M], **values: Any) -> _M:
     bookkeeping (a result has dozens of these objects; this is ~3x cheaper).
     Every field must be given; ``tests/test_result.py`` checks that the
     instances equal validated ones and serialize the same."""
-    ordered = {k: values[k] for k in cls.model_fields}  # field order: what serialization and repr follow
+    layout = _LAYOUTS.get(cls)
+    if layout is None:
+        private = cls.__private_attributes__
+        layout = _LAYOUTS[cls] = (tuple(cls.__pydantic_fields__), {k: a.get_default() for k, a in private.items()}
+                                  if private else None)
+    names, private_defaults = layout
     obj = cls.__new__(cls)
-    object.__setattr__(obj, "__dict__", ordered)
-    object.__setattr__(obj, "__pydantic_fields_set__", set(ordered))
-    object.__setattr__(obj, "__pydantic_extra__", None)
-    private = cls.__private_attributes__
-    object.__setattr__(obj, "__pydantic_private__",
-                       {k: a.get_default() for k, a in private.items()} if private else None)
+    _set(obj, "__dict__", {k: values[k] for k in names})  # field order: what serialization and repr follow
+    _set(obj, "__pydantic_fields_set__", set(names))
+    _set(obj, "__pydantic_extra__", None)
+    _set(obj, "__pydantic_private__", dict(private_defaults) if private_defaults is not None else None)
     return obj
+
+
+_LAYOUTS: dict[type, tuple[tuple[str, ...], dict[str, Any] | None]] = {}
+_set = object.__setattr__
 
 
 class _Out(BaseModel):

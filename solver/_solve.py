@@ -447,6 +447,17 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
             estimate, z_fine = _richardson(model, prob, r, loads)
             verified = disc
             if estimate <= tol:
+                # local extrapolation: answer with the step-doubled solution (one Newton step away, its
+                # residual checked); the estimate, the coarse solution's error, bounds its error
+                fine = problem_for(model, disc.refined(2.0))
+                g, _, ok = fine.residual_jacobian(z_fine, 1.0, loads, False)
+                res_f = maxabs(g)
+                if not (ok and res_f <= _residual_tol(tol)):
+                    r_f = run.newton(fine, z_fine, 1.0, run.max_iter)
+                    ok, z_fine, res_f = r_f.converged, r_f.z, r_f.residual
+                if ok:
+                    r = IterationResult(z_fine, True, r.iterations, res_f, r.message, r.full_steps)
+                    prob, disc = fine, fine.disc
                 break
             disc = disc.refined(1.2 * (estimate / tol) ** (1.0 / disc.tableau.order))
             prob = problem_for(model, disc)

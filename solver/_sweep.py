@@ -11,7 +11,15 @@ import numpy as np
 from ._methods import METHODS
 from ._model import Model, build_model
 from ._result import Result
-from ._solve import SolveState, initial_discretization, load_rates, problem_for, solve_model
+from ._solve import (
+    CORRECTOR_MAX,
+    CORRECTOR_RATIO,
+    SolveState,
+    initial_discretization,
+    load_rates,
+    problem_for,
+    solve_model,
+)
 from ._spec import Load, Spec, SpecError, load_spec
 
 __all__ = ["sweep", "plan_sweep", "iter_sweep", "sweep_table", "SweepPlan", "SweepResult", "SWEEP_FIELDS"]
@@ -150,12 +158,27 @@ def iter_sweep(plan: SweepPlan) -> Iterator[Result]:
     """Solve the frames of a planned sweep one by one, each warm-started from the
     last converged frame."""
     z_prev = problem_for(plan.model, plan.state.disc).initial_guess()
+    history: list[tuple[float, np.ndarray]] = []  # the last two converged frames: secant predictor
     for val in plan.values:
         loads = plan.model.load_values.copy()
         loads[plan.slot] = val * plan.model.slots[plan.slot].scale
-        fr = solve_model(plan.model, warm=SolveState(z_prev, plan.state.disc, plan.state.reasons), loads=loads)
+        fr = None
+        if len(history) == 2 and history[1][0] != history[0][0]:
+            (v0, z0), (v1, z1) = history
+            z_pred = z1 + (z1 - z0) * ((val - v1) / (v1 - v0))
+            fr = solve_model(plan.model, warm=SolveState(z_pred, plan.state.disc, plan.state.reasons), loads=loads)
+            if fr.converged:
+                # branch guard (as in the continuation): the corrector must not travel further than the predictor
+                mask = problem_for(plan.model, plan.state.disc).angle_mask
+                moved = float(np.max(np.abs((fr._state.z - z_pred)[mask]), initial=0.0))
+                step = float(np.max(np.abs((z_pred - z1)[mask]), initial=0.0))
+                if moved > max(CORRECTOR_MAX, CORRECTOR_RATIO * step):
+                    fr = None
+        if fr is None or not fr.converged:  # no predictor yet, or it overshot: from the last frame
+            fr = solve_model(plan.model, warm=SolveState(z_prev, plan.state.disc, plan.state.reasons), loads=loads)
         if fr.converged:
             z_prev = fr._state.z
+            history = (history + [(float(val), z_prev)])[-2:]
         yield fr
 
 
