@@ -60,6 +60,8 @@ GAMMA, K_THETA = 0.85, 2.65
 TOLS = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11]
 STEPS = [2, 4, 8, 16, 32, 64]
 INTEGRATORS = ["rk4", "dopri5", "dop853"]
+SEGMENTS = [1, 2, 4, 8, 16]           # shooting segments per link (GMSM's own knob), at SEGMENT_STEPS steps each
+SEGMENT_STEPS = 4
 SERIES = [2, 3, 4, 5, 6, 7]             # power series degrees of App. D (integrators series2 .. series7)
 SERIES_STEPS = [1, 2, 4, 8, 16, 32, 64]  # steps per segment; 1 step per link is the thesis' algebraic method
 ELEMENTS = [8, 16, 32, 64, 128]
@@ -388,6 +390,9 @@ def measure_scene(scene: Scene, quick: bool) -> list[Point]:
     for integ in INTEGRATORS:
         pts += [_measure(scene, f"cmech gmsm {integ} (steps)", "steps", s,
                          _cmech(scene, tol=1e-12, steps=s, integrator=integ), reps) for s in steps]
+    pts += [_measure(scene, f"cmech gmsm dop853 (segments, {SEGMENT_STEPS} steps each)", "segments", g,
+                     _cmech(scene, tol=1e-12, steps=SEGMENT_STEPS, segments=g, integrator="dop853"), reps)
+            for g in ([1, 4] if quick else SEGMENTS)]
     for deg in ([5] if quick else SERIES):
         # the power series of App. D: one segment per link, its own steps (the method refuses shear and
         # non-constant curvature: those scenes record it as failed with the reason)
@@ -792,6 +797,11 @@ def write_doc(out_dir: Path, scenes: list[Scene], points: dict[str, list[Point]]
          "- **cmech gmsm / gsm / bounded-gn (tol)**: `solver.tol` from 1e-3 to 1e-11 (automatic steps).",
          "- **cmech gmsm <integrator> (steps)**: fixed `solver.steps` 2..64 per segment (tol 1e-12 for Newton,",
          "  no Richardson check), integrators rk4, dopri5, dop853.",
+         f"- **cmech gmsm dop853 (segments, {SEGMENT_STEPS} steps each)**: `solver.segments` "
+         f"{SEGMENTS[0]}..{SEGMENTS[-1]} shooting segments per link (GMSM's own knob; tol 1e-12 for Newton).",
+         f"- **cmech power series <degree> (steps)**: integrator `series<degree>` (App. D, degrees {SERIES[0]}.."
+         f"{SERIES[-1]}), one segment per link, `steps` {SERIES_STEPS[0]}..{SERIES_STEPS[-1]} (1 = the thesis' "
+         "algebraic method).",
          "- **solve_bvp (tol)**: `scipy.integrate.solve_bvp`, `tol` 1e-3..1e-11 (quick: 1e-3, 1e-6), formulations",
          "  in `benchmarks/peers.py` (cantilever, six-bar as one 20-state BVP with 10 parameters, arc with",
          "  `psi' = eta' + m`, planar spring with the slider reaction as a parameter) and `moment_bvp` in",
