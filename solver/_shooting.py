@@ -19,8 +19,17 @@ coefficients of the link's start, end and force quantities)::
     match [     0       -A_1        I        -P_1          0 ]
 
 GCM rows couple links only through joints, so ``J`` is sparse with dense
-4x4 blocks; it is solved directly (dense LU for small systems, sparse LU
-beyond :data:`DENSE_LIMIT`).
+4x4 blocks.  The compiled Newton iteration (:mod:`solver._newton`) factors it
+densely (LAPACK via numba): cheapest up to a few hundred unknowns, but O(n^3)
+beyond; :func:`solve_linear` (tangents, arc-length predictors) switches to
+sparse LU above :data:`DENSE_LIMIT`.  A block-banded factorization inside the
+compiled iteration would serve very large mechanisms (not done).
+
+Compiled evaluation (numba; argument tuples built once per problem)::
+
+    _all_flows(z, ...)      segment end states y1 (K, 4) and sensitivities S (K, 4, 6)
+    _assemble(z, y1, S, ..) residual G (n,) and Jacobian J (n, n) from J0 + the blocks above
+    step_doubling(...)      one-Newton-step Richardson estimate against twice the steps
 """
 
 from __future__ import annotations
