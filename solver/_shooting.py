@@ -35,6 +35,7 @@ Compiled evaluation (numba; argument tuples built once per problem)::
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -221,6 +222,7 @@ class Problem:
         self.link_hv = np.array([[6 * i + 4, 6 * i + 5] for i in range(nl)], dtype=int).reshape(-1, 2)
         self.end_cols = np.concatenate([self.start_cols[self.last_seg], self.hv_cols[self.last_seg]], axis=1)
         self._memo: dict[bytes, np.ndarray] = {}
+        self._memo_lock = threading.Lock()
         self._guess: np.ndarray | None = None
         self._layout: _SampleLayout | None = None
         self._zero: tuple | bool | None = None
@@ -392,9 +394,10 @@ class Problem:
         self._remember(z.tobytes(), y1)
 
     def _remember(self, key: bytes, y1: np.ndarray) -> None:
-        if len(self._memo) >= FLOW_MEMO:
-            self._memo.pop(next(iter(self._memo)))
-        self._memo[key] = y1
+        with self._memo_lock:  # server threads may solve the same model at once
+            if len(self._memo) >= FLOW_MEMO:
+                self._memo.pop(next(iter(self._memo)), None)
+            self._memo[key] = y1
 
     def end_quantities(self, z: np.ndarray, y1: np.ndarray) -> np.ndarray:
         """Link end quantities ``E``, shape (l, 10) (see :data:`solver._model.E_NAMES`)."""

@@ -65,6 +65,7 @@ FAST_STEP_ITERS = 5       # grow the continuation step after steps this quick
 MAX_REFINEMENTS = 5
 SHEAR_SWITCH = 0.5        # switch to Timoshenko when estimated shear deflection > SHEAR_SWITCH * tol
 MIN_SAMPLES = 33
+_PROBLEMS_LOCK = threading.Lock()
 
 
 @dataclass
@@ -157,9 +158,11 @@ def problem_for(model: Model, disc: Discretization) -> Problem:
     cache = model.problems
     prob = cache.get(key)
     if prob is None:
-        if len(cache) >= PROBLEM_CACHE:
-            cache.pop(next(iter(cache)))
-        prob = cache[key] = Problem(model, disc)
+        prob = Problem(model, disc)
+        with _PROBLEMS_LOCK:  # server threads may solve the same model at once
+            if len(cache) >= PROBLEM_CACHE:
+                cache.pop(next(iter(cache)), None)
+            prob = cache.setdefault(key, prob)
     return prob
 
 
