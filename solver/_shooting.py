@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import threading
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -353,7 +354,9 @@ class Problem:
             G, J, ok = self.residual_jacobian(z0, 0.0)
             zero: tuple | bool = False
             if ok and J is not None and maxabs(G) <= ZERO_LOAD_RESIDUAL and J.shape[0] <= DENSE_LIMIT:
-                lu = scipy.linalg.lu_factor(J, check_finite=False)
+                with warnings.catch_warnings():  # a singular J is detected below, not warned about
+                    warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+                    lu = scipy.linalg.lu_factor(J, check_finite=False)
                 d = np.abs(np.diag(lu[0]))
                 if d.min() > 1e-13 * max(d.max(), 1.0):
                     zero = (z0, J, lu)

@@ -65,6 +65,7 @@ FAST_STEP_ITERS = 5       # grow the continuation step after steps this quick
 MAX_REFINEMENTS = 5
 SHEAR_SWITCH = 0.5        # switch to Timoshenko when estimated shear deflection > SHEAR_SWITCH * tol
 MIN_SAMPLES = 33
+MAX_VERIFIED_STEPS = MAX_STEPS // 2  # error-controlled grids stay below the cap so that step doubling doubles
 _PROBLEMS_LOCK = threading.Lock()
 
 
@@ -149,7 +150,12 @@ def _link_shape_rates(model: Model) -> tuple[np.ndarray, np.ndarray]:
 
 def _steps_for(rho_segment: float, tol: float, order: int) -> int:
     want = STEP_FACTOR * max(rho_segment, 1.0) * tol ** (-1.0 / order)
-    return int(max(MIN_STEPS, min(MAX_STEPS, math.ceil(want))))
+    return int(max(MIN_STEPS, min(MAX_VERIFIED_STEPS, math.ceil(want))))
+
+
+def _capped(disc: Discretization) -> Discretization:
+    """``disc`` with at most :data:`MAX_VERIFIED_STEPS` steps per segment (so that doubling is possible)."""
+    return disc.with_steps(tuple(min(s, MAX_VERIFIED_STEPS) for s in disc.steps))
 
 
 def problem_for(model: Model, disc: Discretization) -> Problem:
@@ -343,6 +349,8 @@ def _richardson(model: Model, prob: Problem, r: IterationResult, loads: np.ndarr
     if r.jac is None:
         return math.inf, r.z
     fine = problem_for(model, prob.disc.refined(2.0))
+    if any(f < 2 * c for f, c, ln in zip(fine.disc.steps, prob.disc.steps, model.links, strict=True) if not ln.rigid):
+        return math.inf, r.z  # the cap stopped the doubling: no valid estimate
     w = model.load_values if loads is None else loads
     est, zf = step_doubling(r.z, r.jac, np.ascontiguousarray(model.BL @ w, dtype=float), prob._flow_args,
                             prob._asm_args, fine._flow_args, fine._asm_args)
@@ -446,8 +454,14 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 prob = problem_for(model, disc)
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
     if r.converged and opts.steps is None and warm is None:
-        for _ in range(MAX_REFINEMENTS):
-            estimate, z_fine = _richardson(model, prob, r, loads)
+        for attempt in range(MAX_REFINEMENTS + 1):
+            step_est, z_fine = _richardson(model, prob, r, loads)
+            if not math.isfinite(step_est):
+                estimate = None
+                r.message = ("converged; no error estimate: the step-doubling check failed (singular Jacobian "
+                             "or a non-finite flow on the finer grid)")
+                break
+            estimate = step_est
             verified = disc
             if estimate <= tol:
                 # local extrapolation: answer with the step-doubled solution (one Newton step away, its
@@ -462,13 +476,15 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                     r = IterationResult(z_fine, True, r.iterations, res_f, r.message, r.full_steps)
                     prob, disc = fine, fine.disc
                 break
-            disc = disc.refined(1.2 * (estimate / tol) ** (1.0 / disc.tableau.order))
+            finer = _capped(disc.refined(1.2 * (estimate / tol) ** (1.0 / disc.tableau.order)))
+            if attempt == MAX_REFINEMENTS or finer.steps == disc.steps:
+                break  # out of refinements, or at the step cap: the result says that the estimate exceeds tol
+            disc = finer
             prob = problem_for(model, disc)
             r = run.newton(prob, z_fine, 1.0, run.max_iter)
             if not r.converged:
+                estimate = None  # the estimate belonged to the coarser grid's solution
                 break
-        else:
-            r.message = f"error estimate {estimate:.2g} above tol after {MAX_REFINEMENTS} refinements"
     if not r.converged and "singular" in r.message and r.jac is not None:
         r.message += _free_motion(model, prob, r.jac)
     result = _build_result(model, prob, r, reasons, time.perf_counter() - t0, method.name, tol, estimate,
@@ -646,7 +662,8 @@ def _build_result(model: Model, prob: Problem, r: IterationResult, reasons: list
             LinkResult, id=ln.id, model="rigid" if ln.rigid else ("timoshenko" if shear > 0 else "elastica"),
             reason=reasons[ln.index], h=float(E[ln.index, 8] * Fr / fu), v=float(E[ln.index, 9] * Fr / fu),
             length=ln.geom.length / lu, segments=disc.segments[ln.index], steps=disc.steps[ln.index],
-            max_abs_M=float(max_m[ln.index]), max_stress=stress, samples=samp, undeformed=st.undeformed[ln.index],
+            max_abs_M=float(max_m[ln.index]), max_stress=stress, samples=samp,
+            undeformed={k: list(v) for k, v in st.undeformed[ln.index].items()},  # own copy per result
         ))
     Ef = E.ravel()
     rot = (np.column_stack([E[:, 0], E[:, 4]]) - st.kappa).ravel()  # (2 l,) rotation of every link end

@@ -150,3 +150,34 @@ def test_pinned_four_bar_mechanism_is_reported_with_its_free_motion():
     assert res.status == "failed"
     assert "zero-stiffness mode" in res.message and "free motion involves" in res.message
     assert "(L1)" in res.message or "(L3)" in res.message
+
+
+# --------------------------------------------------------------------------- error-control edge cases
+FOURBAR_PINNED = {
+    "joints": [{"id": "A", "x": 0, "y": 0, "ground": "fixed", "type": "revolute"},
+               {"id": "B", "x": 0, "y": 1, "type": "revolute"}, {"id": "C", "x": 1, "y": 1, "type": "revolute"},
+               {"id": "D", "x": 1, "y": 0, "ground": "fixed", "type": "revolute"}],
+    "links": [{"id": "L1", "start": "A", "end": "B", "EI": 1}, {"id": "L2", "start": "B", "end": "C", "EI": 1},
+              {"id": "L3", "start": "C", "end": "D", "EI": 1}],
+}
+
+
+def test_zero_load_on_a_mechanism_is_a_result_without_estimate():
+    """The undeformed pinned four-bar is an equilibrium at zero load, but its Jacobian is singular: the
+    step-doubling estimate cannot be formed; the solve says so instead of raising."""
+    res = solve({**FOURBAR_PINNED, "loads": [{"joint": "B", "Fx": 0.0}]})
+    assert res.converged and res.error_estimate is None
+    assert "no error estimate" in res.message
+    assert res.joint("B").dx == pytest.approx(0.0, abs=1e-12)
+
+
+def test_step_cap_reports_the_estimate_above_tol():
+    """A low-order series cannot reach tol 1e-8 within the step cap: the estimate must say so (and bound
+    the actual error) rather than compare the capped grid with itself."""
+    x, y, _ = cantilever_tip(3.0, math.pi / 2)
+    res = solve(cantilever(P=3.0, tol=1e-8, integrator="series2"))
+    tip = res.joint("J2")
+    err = math.hypot(tip.x - x, tip.y - y)
+    assert res.error_estimate is not None and res.error_estimate > 1e-8
+    assert "exceeds tol" in res.message
+    assert err <= res.error_estimate
