@@ -27,7 +27,7 @@ import time
 import numpy as np
 from numba import njit, objmode
 
-from ._shooting import _all_flows, _assemble, maxabs
+from ._shooting import _all_flows, _assemble, grown_ok, maxabs, maxabs_masked
 
 __all__ = ["CORRECTIONS", "SEARCHES", "STATUS_MESSAGES", "run_iteration", "bvls", "evaluate"]
 
@@ -37,7 +37,6 @@ MIN_DAMPING = 2.0**-14   # give up on the line search below this step fraction
 MAX_ANGLE_STEP = 1.0     # rad; larger angle corrections are scaled down
 QUAD_BETAS = (0.25, 0.5, 1.0)  # GSM's three trial steps (thesis 2.2.1)
 STAGNATION = 1e-14       # relative step size treated as converged at rounding
-SINGULAR_GROWTH = 1e12   # |dy| / (1 + |G|) beyond this means a singular Jacobian
 ROUNDING_FACTOR = 1e3    # a stagnated iterate within this factor of tol counts as converged
 BVLS_MAX_ITER = 200      # active-set changes allowed in one bounded least-squares solve
 
@@ -193,9 +192,7 @@ def _correction(kind, J, G, y, lb, ub):  # pragma: no cover - compiled
             dy = np.linalg.solve(J, -G)
         except Exception:  # noqa: BLE001 - numba raises a generic error for singular matrices
             return dy, False
-        if not (maxabs(dy) <= SINGULAR_GROWTH * (1.0 + maxabs(G))):
-            return dy, False
-        return dy, True
+        return dy, grown_ok(dy, G)
     if kind == 1:
         dy = np.linalg.lstsq(J, -G)[0]
         return dy, maxabs(dy) < np.inf
@@ -245,10 +242,7 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
         dy, usable = _correction(kind, J, G, y, lb, ub)
         if not usable:
             return y, SINGULAR, it - 1, res, False, J, y1_start, y1
-        big = 0.0
-        for i in range(dy.shape[0]):
-            if angle_mask[i] and abs(dy[i]) > big:
-                big = abs(dy[i])
+        big = maxabs_masked(dy, angle_mask)
         if big > MAX_ANGLE_STEP:
             dy *= MAX_ANGLE_STEP / big
             full = False

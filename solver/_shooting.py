@@ -137,9 +137,19 @@ def solve_linear(J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         x = np.linalg.solve(J, rhs)
     else:
         x = scipy.sparse.linalg.spsolve(scipy.sparse.csc_matrix(J), rhs)
-    if not (maxabs(x) <= SINGULAR_GROWTH * (1.0 + maxabs(rhs))):  # also catches NaN
+    return _checked(x, rhs)
+
+
+def _checked(x: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    if not grown_ok(x, rhs):
         raise np.linalg.LinAlgError("singular Jacobian")
     return x
+
+
+@njit(cache=True)
+def grown_ok(x: np.ndarray, rhs: np.ndarray) -> bool:  # pragma: no cover - compiled
+    """Whether the solution ``x`` of ``J x = rhs`` is finite and grew by at most :data:`SINGULAR_GROWTH`."""
+    return maxabs(x) <= SINGULAR_GROWTH * (1.0 + maxabs(rhs))  # NaN compares False
 
 
 def solve_factored(lu: tuple, rhs: np.ndarray) -> np.ndarray:
@@ -147,9 +157,7 @@ def solve_factored(lu: tuple, rhs: np.ndarray) -> np.ndarray:
     x, info = _GETRS(lu[0], lu[1], rhs)  # LAPACK directly: lu_solve's per-call lookup costs more than the solve
     if info != 0:
         raise np.linalg.LinAlgError("singular Jacobian")
-    if not (maxabs(x) <= SINGULAR_GROWTH * (1.0 + maxabs(rhs))):
-        raise np.linalg.LinAlgError("singular Jacobian")
-    return x
+    return _checked(x, rhs)
 
 
 @njit(cache=True)
@@ -683,19 +691,22 @@ def step_doubling(z, J, load, flow, asm, flow_fine, asm_fine):  # pragma: no cov
         ``max(end_change(E(z), E_fine(z_f)), max|G_fine(z)|)``; ``inf`` if the
         step fails (non-finite flow, singular ``J``).
     z_fine : ndarray, shape (n,)
+    residual_fine : float
+        ``max|G_fine(z_fine)|`` (``inf`` if the step failed).
     """
     y1f, Sf, _, ok = _all_flows(z, False, False, *flow_fine)
     G, _ = _assemble(z, y1f, Sf, load, False, *asm_fine)
     if not ok or not maxabs(G) < np.inf:
-        return np.inf, z.copy()
+        return np.inf, z.copy(), np.inf
     try:
         dz = np.linalg.solve(J, -G)
     except Exception:  # noqa: BLE001 - numba raises a generic error for singular matrices
-        return np.inf, z.copy()
+        return np.inf, z.copy(), np.inf
     zf = z + dz
-    y1ff, _, _, okf = _all_flows(zf, False, False, *flow_fine)
+    y1ff, Sff, _, okf = _all_flows(zf, False, False, *flow_fine)
     y1c, _, _, okc = _all_flows(z, False, False, *flow)
     if not (okf and okc):
-        return np.inf, z.copy()
+        return np.inf, z.copy(), np.inf
     est = end_change(_end_quantities(z, y1c, asm), _end_quantities(zf, y1ff, asm_fine))
-    return max(est, maxabs(G)), zf
+    Gf, _ = _assemble(zf, y1ff, Sff, load, False, *asm_fine)
+    return max(est, maxabs(G)), zf, maxabs(Gf)

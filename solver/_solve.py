@@ -26,7 +26,6 @@ from typing import Literal
 import numpy as np
 
 from ._kernel import INTEGRATORS
-from ._kernel import _shear as shear_angle
 from ._methods import METHODS, MIN_DAMPING, IterationResult, Method, iterate
 from ._model import Model, build_model
 from ._post import FIELDS, sample_fields
@@ -118,7 +117,14 @@ class _RateStatic:
 def _rate_static(model: Model) -> _RateStatic:
     st = model.static.get("rates")
     if st is None:
-        curv, irat = _link_shape_rates(model)
+        u = np.linspace(0.0, 1.0, 33)
+        curv = np.zeros(len(model.links))
+        irat = np.ones(len(model.links))
+        for ln in model.links:
+            if not ln.rigid:
+                curv[ln.index] = float(np.max(np.abs(ln.geom.deta(u) if not model.inverse else
+                                                     ln.dpsi_known(u))))  # type: ignore[misc]
+                irat[ln.index] = float(np.max(ln.irat(u)))
         el = np.array([not ln.rigid for ln in model.links], dtype=bool)
         ell = np.array([ln.ell for ln in model.links])
         ei = np.array([ln.ei if not ln.rigid else 1.0 for ln in model.links])
@@ -129,23 +135,6 @@ def _rate_static(model: Model) -> _RateStatic:
         mw = np.array([1.0 if s.field == "M" else rot if s.field == "rotation" else 0.0 for s in model.slots])
         st = model.static["rates"] = _RateStatic(el, ell, ei, curv, irat, fw, mw)
     return st
-
-
-def _link_shape_rates(model: Model) -> tuple[np.ndarray, np.ndarray]:
-    """Per link ``max |eta'|`` (or ``|psi'|`` for inverse analyses) and ``max I0/I``, computed once per model."""
-    cached = model.static.get("shape_rates")
-    if cached is None:
-        u = np.linspace(0.0, 1.0, 33)
-        curv = np.zeros(len(model.links))
-        irat = np.ones(len(model.links))
-        for ln in model.links:
-            if ln.rigid:
-                continue
-            curv[ln.index] = float(np.max(np.abs(ln.geom.deta(u)))) if not model.inverse else float(
-                np.max(np.abs(ln.dpsi_known(u))))  # type: ignore[misc]
-            irat[ln.index] = float(np.max(ln.irat(u)))
-        cached = model.static["shape_rates"] = (curv, irat)
-    return cached
 
 
 def _steps_for(rho_segment: float, tol: float, order: int) -> int:
@@ -295,8 +284,7 @@ class _Runner:
                             min_damping=CONT_MIN_DAMPING if allow else MIN_DAMPING)
             jump = limit = 0.0
             if r.converged:
-                jump = _angle_jump(prob, zp, r.z, mask)
-                limit = max(CORRECTOR_MAX, CORRECTOR_RATIO * _angle_jump(prob, z, zp, mask))
+                jump, limit = corrector_gap(prob, z, zp, r.z)
             if r.converged and (not allow or jump <= limit or dlam <= MIN_DLAM):
                 lam, z = target, r.z
                 self.load_steps += 1
@@ -333,6 +321,15 @@ def _free_motion(model: Model, prob: Problem, J: np.ndarray) -> str:
     return f"; the free motion involves {', '.join(names)} (smallest singular value {s[-1]:.1e})"
 
 
+def corrector_gap(prob: Problem, z_prev: np.ndarray, z_pred: np.ndarray, z_new: np.ndarray) -> tuple[float, float]:
+    """The branch guard of predictor-corrector steps: ``(jump, limit)`` with ``jump`` the largest angle
+    change from the prediction to the corrected state and ``limit = max(CORRECTOR_MAX, CORRECTOR_RATIO *
+    predictor step)``; a corrector with ``jump > limit`` has likely reached another branch."""
+    mask = prob.angle_mask
+    return _angle_jump(prob, z_pred, z_new, mask), max(CORRECTOR_MAX,
+                                                       CORRECTOR_RATIO * _angle_jump(prob, z_prev, z_pred, mask))
+
+
 def _angle_jump(prob: Problem, za: np.ndarray, zb: np.ndarray, mask: np.ndarray) -> float:
     """Largest change of any angle unknown or link end angle between two states (rad)."""
     ya = prob.end_states(za)
@@ -341,20 +338,21 @@ def _angle_jump(prob: Problem, za: np.ndarray, zb: np.ndarray, mask: np.ndarray)
 
 
 def _richardson(model: Model, prob: Problem, r: IterationResult, loads: np.ndarray | None
-                ) -> tuple[float, np.ndarray]:
+                ) -> tuple[float, np.ndarray, float]:
     """Error estimate of the converged ``r`` by step doubling, at the cost of one Newton
     step on the problem with twice the steps (:func:`solver._shooting.step_doubling`).
 
-    Returns ``(estimate, z_fine)``; ``estimate`` is ``inf`` when the step fails."""
+    Returns ``(estimate, z_fine, residual of z_fine on the doubled grid)``; ``estimate`` is
+    ``inf`` when the step fails."""
     if r.jac is None:
-        return math.inf, r.z
+        return math.inf, r.z, math.inf
     fine = problem_for(model, prob.disc.refined(2.0))
     if any(f < 2 * c for f, c, ln in zip(fine.disc.steps, prob.disc.steps, model.links, strict=True) if not ln.rigid):
-        return math.inf, r.z  # the cap stopped the doubling: no valid estimate
+        return math.inf, r.z, math.inf  # the cap stopped the doubling: no valid estimate
     w = model.load_values if loads is None else loads
-    est, zf = step_doubling(r.z, r.jac, np.ascontiguousarray(model.BL @ w, dtype=float), prob._flow_args,
-                            prob._asm_args, fine._flow_args, fine._asm_args)
-    return float(est), zf
+    est, zf, res_f = step_doubling(r.z, r.jac, np.ascontiguousarray(model.BL @ w, dtype=float), prob._flow_args,
+                                   prob._asm_args, fine._flow_args, fine._asm_args)
+    return float(est), zf, float(res_f)
 
 
 def _shear_estimates(model: Model, prob: Problem, z: np.ndarray) -> np.ndarray:
@@ -455,7 +453,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
     if r.converged and opts.steps is None and warm is None:
         for attempt in range(MAX_REFINEMENTS + 1):
-            step_est, z_fine = _richardson(model, prob, r, loads)
+            step_est, z_fine, res_f = _richardson(model, prob, r, loads)
             if not math.isfinite(step_est):
                 estimate = None
                 r.message = ("converged; no error estimate: the step-doubling check failed (singular Jacobian "
@@ -467,9 +465,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 # local extrapolation: answer with the step-doubled solution (one Newton step away, its
                 # residual checked); the estimate, the coarse solution's error, bounds its error
                 fine = problem_for(model, disc.refined(2.0))
-                g, _, ok = fine.residual_jacobian(z_fine, 1.0, loads, False)
-                res_f = maxabs(g)
-                if not (ok and res_f <= _residual_tol(tol)):
+                ok = True
+                if not res_f <= _residual_tol(tol):
                     r_f = run.newton(fine, z_fine, 1.0, run.max_iter)
                     ok, z_fine, res_f = r_f.converged, r_f.z, r_f.residual
                 if ok:
@@ -553,13 +550,6 @@ def solve(spec: Spec | dict | str, *, warm: SolveState | None = None) -> Result:
 
 
 # ---------------------------------------------------------------- results
-
-def _shear_angle(h: float, v: float, psi: np.ndarray, s: float) -> np.ndarray:
-    """Shear angle gamma at every sample, by the kernel's own implicit solve (Eq. 5.1d)."""
-    if s <= 0:
-        return np.zeros_like(psi)
-    return np.array([shear_angle(float(h), float(v), float(p), float(s))[0] for p in psi])
-
 
 @dataclass
 class _ResultStatic:

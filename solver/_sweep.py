@@ -12,9 +12,8 @@ from ._methods import METHODS
 from ._model import Model, build_model
 from ._result import Result
 from ._solve import (
-    CORRECTOR_MAX,
-    CORRECTOR_RATIO,
     SolveState,
+    corrector_gap,
     initial_discretization,
     load_rates,
     problem_for,
@@ -168,11 +167,9 @@ def iter_sweep(plan: SweepPlan) -> Iterator[Result]:
             z_pred = z1 + (z1 - z0) * ((val - v1) / (v1 - v0))
             fr = solve_model(plan.model, warm=SolveState(z_pred, plan.state.disc, plan.state.reasons), loads=loads)
             if fr.converged:
-                # branch guard (as in the continuation): the corrector must not travel further than the predictor
-                mask = problem_for(plan.model, plan.state.disc).angle_mask
-                moved = float(np.max(np.abs((fr._state.z - z_pred)[mask]), initial=0.0))
-                step = float(np.max(np.abs((z_pred - z1)[mask]), initial=0.0))
-                if moved > max(CORRECTOR_MAX, CORRECTOR_RATIO * step):
+                # the continuation's branch guard: the corrector must not travel further than the predictor
+                jump, limit = corrector_gap(problem_for(plan.model, plan.state.disc), z1, z_pred, fr._state.z)
+                if jump > limit:
                     fr = None
         if fr is None or not fr.converged:  # no predictor yet, or it overshot: from the last frame
             fr = solve_model(plan.model, warm=SolveState(z_prev, plan.state.disc, plan.state.reasons), loads=loads)
