@@ -19,11 +19,12 @@ import time
 
 import numpy as np
 
+from ._continuation import CONT_MAX_ITER
 from ._methods import METHODS, iterate
 from ._model import Model
 from ._result import Result
 from ._shooting import Problem, solve_linear
-from ._solve import CONT_MAX_ITER, SolveState, _angle_jump, problem_for, solve_model
+from ._solve import SolveState, _angle_jump, problem_for, solve_model
 from ._spec import Spec
 from ._sweep import SweepResult, plan_sweep, sweep_table
 

@@ -17,7 +17,7 @@ import numba
 
 __all__ = ["COMPILED_MODULES", "configure_cache"]
 
-COMPILED_MODULES = ("_kernel.py", "_series.py", "_shooting.py", "_newton.py", "_post.py")
+COMPILED_MODULES = ("_kernel.py", "_series.py", "_shooting.py", "_newton.py", "_continuation.py", "_post.py")
 
 
 def configure_cache() -> str | None:

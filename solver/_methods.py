@@ -28,7 +28,7 @@ from ._kernel import INTEGRATORS
 from ._newton import CONVERGED, CORRECTIONS, MAX_ITER, MIN_DAMPING, ROUNDING, SEARCHES, STATUS_MESSAGES, run_iteration
 from ._shooting import System
 
-__all__ = ["Method", "METHODS", "INTEGRATORS", "IterationResult", "iterate", "MIN_DAMPING"]
+__all__ = ["Method", "METHODS", "INTEGRATORS", "IterationResult", "iterate", "unbounded", "MIN_DAMPING"]
 
 
 @dataclass
@@ -107,7 +107,7 @@ def iterate(method: Method, system: System, z0: np.ndarray, tol: float, max_iter
         Smallest step fraction the line search tries before giving up.
     """
     if bounds is None:
-        bounds = _unbounded(z0.size)
+        bounds = unbounded(z0.size)
     y, status, its, res, full, J, y1_start, y1 = run_iteration(
         np.ascontiguousarray(z0, dtype=float), CORRECTIONS[method.correction], SEARCHES[method.line_search],
         system.angle_mask, float(tol), int(max_iter), bounds[0], bounds[1], float(min_damping), float(t_end),
@@ -118,7 +118,7 @@ def iterate(method: Method, system: System, z0: np.ndarray, tol: float, max_iter
 
 
 @functools.lru_cache(maxsize=64)
-def _unbounded(n: int) -> tuple[np.ndarray, np.ndarray]:
+def unbounded(n: int) -> tuple[np.ndarray, np.ndarray]:
     lb = np.full(n, -np.inf)
     ub = np.full(n, np.inf)
     return lb, ub

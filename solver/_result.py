@@ -2,38 +2,20 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationInfo,
+    ValidatorFunctionWrapHandler,
+    computed_field,
+    model_validator,
+)
 
-__all__ = ["Result", "JointResult", "LinkResult", "LinkSamples", "Reaction", "CheckResult", "trusted"]
-
-_M = TypeVar("_M", bound=BaseModel)
-
-
-def trusted(cls: type[_M], **values: Any) -> _M:
-    """An instance of ``cls`` from values the solver computed itself: no validation.
-
-    What :meth:`BaseModel.model_construct` does, without its per-field
-    bookkeeping (a result has dozens of these objects; this is ~3x cheaper).
-    Every field must be given; ``tests/test_result.py`` checks that the
-    instances equal validated ones and serialize the same."""
-    layout = _LAYOUTS.get(cls)
-    if layout is None:
-        private = cls.__private_attributes__
-        layout = _LAYOUTS[cls] = (tuple(cls.__pydantic_fields__), {k: a.get_default() for k, a in private.items()}
-                                  if private else None)
-    names, private_defaults = layout
-    obj = cls.__new__(cls)
-    _set(obj, "__dict__", {k: values[k] for k in names})  # field order: what serialization and repr follow
-    _set(obj, "__pydantic_fields_set__", set(names))
-    _set(obj, "__pydantic_extra__", None)
-    _set(obj, "__pydantic_private__", dict(private_defaults) if private_defaults is not None else None)
-    return obj
-
-
-_LAYOUTS: dict[type, tuple[tuple[str, ...], dict[str, Any] | None]] = {}
-_set = object.__setattr__
+__all__ = ["Result", "JointResult", "LinkResult", "LinkSamples", "Reaction", "CheckResult"]
 
 
 class _Out(BaseModel):
@@ -63,6 +45,13 @@ class LinkSamples(_Out):
 
 
 class LinkResult(_Out):
+    """One link of a result: its model, end forces ``h, v`` and the fields along it.
+
+    ``samples``, ``max_abs_M`` and ``max_stress`` come from an integration at
+    33 or more points per link, done on first access (for all links of the
+    result at once) or when the result is serialized; a result read back from
+    JSON carries them as given."""
+
     id: str
     model: Literal["elastica", "timoshenko", "rigid"]
     reason: str
@@ -71,10 +60,63 @@ class LinkResult(_Out):
     length: float
     segments: int
     steps: int
-    max_abs_M: float
-    max_stress: float | None = None
-    samples: LinkSamples
     undeformed: dict[str, list[float]]
+    _fields: Any = PrivateAttr(default=None)   # (solver._output.LinkFields, link index) until read
+    _given: tuple[LinkSamples, float, float | None] | None = PrivateAttr(default=None)
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _split_fields(cls, data: Any, handler: ValidatorFunctionWrapHandler, info: ValidationInfo) -> LinkResult:
+        """Accept ``samples``/``max_abs_M``/``max_stress`` as input (a result read back from JSON);
+        the solver validates without them (``context={"link_fields": True}``) and attaches them lazily."""
+        if (info.context is not None and info.context.get("link_fields")) or not isinstance(data, dict):
+            return handler(data)
+        data = dict(data)
+        missing = [k for k in ("samples", "max_abs_M") if k not in data]
+        if missing:
+            raise ValueError(f"a link result needs {' and '.join(missing)}")
+        samples = LinkSamples.model_validate(data.pop("samples"))
+        max_m = float(data.pop("max_abs_M"))
+        stress = data.pop("max_stress", None)
+        obj = handler(data)
+        obj._given = (samples, max_m, None if stress is None else float(stress))
+        return obj
+
+    def _link_fields(self) -> tuple[LinkSamples, float, float | None]:
+        if self._given is None:
+            fields, i = self._fields
+            self._given = fields.get(i)
+            self._fields = None
+        return self._given
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def max_abs_M(self) -> float:
+        """Largest bending moment magnitude over the samples."""
+        return self._link_fields()[1]
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def max_stress(self) -> float | None:
+        """Largest ``|M| c / I + |N| / A`` over the samples (links with a section giving the fibre distance)."""
+        return self._link_fields()[2]
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def samples(self) -> LinkSamples:
+        return self._link_fields()[0]
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, LinkResult):
+            self._link_fields()
+            other._link_fields()
+        return super().__eq__(other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __getstate__(self) -> dict[Any, Any]:
+        self._link_fields()  # pickles carry the values, not the solver state behind them
+        return super().__getstate__()
 
 
 class JointResult(_Out):
@@ -130,6 +172,14 @@ class Result(_Out):
     checks: list[CheckResult] = Field(default_factory=list)
     warnings: list[str] = Field(default_factory=list)
     _state: Any = PrivateAttr(default=None)
+
+    def __eq__(self, other: object) -> bool:
+        """Equal values (the private solver state for warm starts does not count)."""
+        if not isinstance(other, Result):
+            return NotImplemented
+        return type(self) is type(other) and self.__dict__ == other.__dict__
+
+    __hash__ = None  # type: ignore[assignment]
 
     @property
     def converged(self) -> bool:

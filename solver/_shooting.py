@@ -50,7 +50,8 @@ from ._model import N_E, Model
 from ._series import DEFAULT_GAUSS_POINTS, flow_segments_series, gauss_rule
 from ._shapes import gauss_legendre_panels
 
-__all__ = ["Discretization", "Problem", "System", "Samples", "DENSE_LIMIT", "solve_linear", "maxabs", "maxabs_masked"]
+__all__ = ["Discretization", "Problem", "System", "Samples", "problem_for", "DENSE_LIMIT", "solve_linear", "maxabs",
+           "maxabs_masked"]
 
 DENSE_LIMIT = 400
 SINGULAR_GROWTH = 1e12  # |x| / (1 + |rhs|) beyond this means a singular Jacobian
@@ -58,6 +59,8 @@ MAX_STEPS = 4000
 _GETRS = scipy.linalg.lapack.dgetrs
 ZERO_LOAD_RESIDUAL = 1e-13  # the undeformed state counts as the zero-load equilibrium below this residual
 FLOW_MEMO = 4  # recent flows kept per problem (line search, step checks and results reuse them)
+PROBLEM_CACHE = 16  # problems (discretizations) kept per model
+_PROBLEMS_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -235,6 +238,7 @@ class Problem:
         self._guess: np.ndarray | None = None
         self._layout: _SampleLayout | None = None
         self._zero: tuple | bool | None = None
+        self._doubled: Problem | bool | None = None
         self.angle_mask = np.zeros(self.n, dtype=bool)  # angle unknowns (segment start angles)
         self.angle_mask[self.start_cols[:, 0]] = True
         self._setup_elastic()
@@ -371,16 +375,28 @@ class Problem:
             self._zero = zero
         return self._zero if self._zero is not False else None  # type: ignore[return-value]
 
+    def doubled(self) -> Problem | None:
+        """The problem with twice the steps on every compliant segment (for step doubling), or None
+        when :data:`MAX_STEPS` stops the doubling somewhere; kept once found."""
+        if self._doubled is None:
+            fine = problem_for(self.model, self.disc.refined(2.0))
+            capped = any(f < 2 * c for f, c, ln in zip(fine.disc.steps, self.disc.steps, self.model.links, strict=True)
+                         if not ln.rigid)
+            self._doubled = False if capped else fine
+        return self._doubled if self._doubled is not False else None  # type: ignore[return-value]
+
     def system(self, lam: float, loads: np.ndarray | None = None, direction: np.ndarray | None = None,
-               border: tuple[np.ndarray, np.ndarray, float] | None = None) -> System:
+               border: tuple[np.ndarray, np.ndarray, float] | None = None, base: np.ndarray | None = None
+               ) -> System:
         """The compiled system at load factor ``lam`` and load values ``loads`` (scaled).
 
         With ``direction`` and ``border = (t, y_k, ds)`` the unknowns gain the load
         parameter ``mu`` (loads ``w + mu direction``) and the residual the
-        arc-length row ``t . (y - y_k) - ds``."""
+        arc-length row ``t . (y - y_k) - ds``.  ``base``, when given, is ``B_L w``
+        computed by the caller (``loads`` is then not read)."""
         m = self.model
         w = m.load_values if loads is None else loads
-        base = np.ascontiguousarray(lam * (m.BL @ w), dtype=float)
+        base = np.ascontiguousarray(lam * (m.BL @ w if base is None else base), dtype=float)
         if border is None:
             return System(self._flow_args, self._asm_args, base, np.zeros(len(m.rows)), _NO_BORDER,
                           self.angle_mask)
@@ -710,3 +726,17 @@ def step_doubling(z, J, load, flow, asm, flow_fine, asm_fine):  # pragma: no cov
     est = end_change(_end_quantities(z, y1c, asm), _end_quantities(zf, y1ff, asm_fine))
     Gf, _ = _assemble(zf, y1ff, Sff, load, False, *asm_fine)
     return max(est, maxabs(G)), zf, maxabs(Gf)
+
+
+def problem_for(model: Model, disc: Discretization) -> Problem:
+    """The (cached) shooting problem of a model at a discretization."""
+    key = (disc.segments, disc.steps, disc.shear, disc.tableau.name)
+    cache = model.problems
+    prob = cache.get(key)
+    if prob is None:
+        prob = Problem(model, disc)
+        with _PROBLEMS_LOCK:  # server threads may solve the same model at once
+            if len(cache) >= PROBLEM_CACHE:
+                cache.pop(next(iter(cache)), None)
+            prob = cache.setdefault(key, prob)
+    return prob

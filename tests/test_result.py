@@ -1,34 +1,87 @@
-"""Result objects: the solver's trusted (unvalidated) construction equals validated construction."""
+"""Result objects: fields along the links computed on first use; round trips through JSON and pickle."""
 
+import pickle
+
+import pytest
+from pydantic import ValidationError
 from specs import cantilever, sixbar
 
 from solver import JointResult, LinkResult, LinkSamples, Reaction, Result, solve
-from solver._result import trusted
 
 SCENES = [sixbar(Fy=1.0, tol=1e-6), cantilever(P=2.0, tol=1e-6)]
+SECTION = {**cantilever(P=2.0, tol=1e-6), "links": [{"id": "L1", "start": "J1", "end": "J2",
+                                                      "section": {"E": 2e11, "b": 0.01, "h": 0.001}}]}
 
 
 def _revalidated(res: Result) -> Result:
     return Result.model_validate_json(res.model_dump_json())
 
 
-def test_trusted_objects_equal_validated_ones():
-    for spec in SCENES:
-        res = solve(spec)
-        again = _revalidated(res)
-        assert again.model_dump() == res.model_dump()
-        assert again.model_dump_json() == res.model_dump_json()
-        assert res.model_fields_set == set(Result.model_fields) and res._state is not None
-        for cls, objs in ((LinkSamples, [ln.samples for ln in res.links]), (LinkResult, res.links),
-                          (JointResult, res.joints), (Reaction, res.reactions)):
-            for obj in objs:
-                assert isinstance(obj, cls)
-                fresh = cls.model_validate(obj.model_dump())
-                assert fresh == obj and fresh.model_dump_json() == obj.model_dump_json()
-                assert obj.model_fields_set == set(cls.model_fields)
+@pytest.mark.parametrize("spec", SCENES, ids=["sixbar", "cantilever"])
+def test_link_fields_wait_for_first_use(spec):
+    res = solve(spec)
+    assert all(ln._given is None and ln._fields is not None for ln in res.links)
+    holder = res.links[-1]._fields[0]
+    assert holder._values is None
+    res.links[0].samples  # noqa: B018 - the access computes every link's fields at once
+    assert res.links[0]._fields is None and holder._values is not None
 
 
-def test_trusted_builds_a_working_model():
-    j = trusted(JointResult, id="A", x=1.0, y=2.0, dx=0.0, dy=0.5, rotation=0.1, link_rotations={"L": 0.1})
-    assert j == JointResult(id="A", x=1.0, y=2.0, dx=0.0, dy=0.5, rotation=0.1, link_rotations={"L": 0.1})
-    assert j.model_copy(update={"x": 3.0}).x == 3.0 and j.x == 1.0
+@pytest.mark.parametrize("spec", SCENES, ids=["sixbar", "cantilever"])
+def test_round_trip_through_json(spec):
+    res = solve(spec)
+    again = _revalidated(res)
+    assert again.model_dump() == res.model_dump()
+    assert again.model_dump_json() == res.model_dump_json()
+    assert again == res
+    assert res.model_fields_set == set(Result.model_fields) and res._state is not None
+    for cls, objs in ((LinkSamples, [ln.samples for ln in res.links]), (LinkResult, res.links),
+                      (JointResult, res.joints), (Reaction, res.reactions)):
+        for obj in objs:
+            assert isinstance(obj, cls)
+            fresh = cls.model_validate(obj.model_dump())
+            assert fresh == obj and fresh.model_dump_json() == obj.model_dump_json()
+
+
+def test_lazy_and_read_results_compare_equal():
+    a, b = solve(SCENES[1]), solve(SCENES[1])
+    a.links[0].samples  # noqa: B018 - materialize one of the two
+    assert b.links[0]._given is None
+    b.time = a.time  # (the wall time is the one field that differs)
+    assert a == b  # equality reads the fields of both
+    assert b.links[0]._given is not None
+
+
+def test_max_abs_m_is_the_largest_sampled_moment():
+    res = solve(SCENES[0])
+    for ln in res.links:
+        assert ln.max_abs_M == pytest.approx(max(abs(m) for m in ln.samples.M), rel=0, abs=1e-15)
+        assert ln.max_stress is None
+
+
+def test_max_stress_from_the_section():
+    res = solve(SECTION)
+    ln = res.links[0]
+    b, h = 0.01, 0.001
+    inertia, area = b * h**3 / 12, b * h  # rectangle; the outer fibre at h / 2
+    stress = max(abs(m) * (h / 2) / inertia + abs(n) / area for m, n in zip(ln.samples.M, ln.samples.N, strict=True))
+    assert ln.max_stress == pytest.approx(stress, rel=1e-12)
+
+
+def test_pickle_carries_the_values():
+    res = solve(SCENES[0])
+    back = pickle.loads(pickle.dumps(res))
+    assert back.model_dump() == res.model_dump()
+    assert back.links[2].samples.x == res.links[2].samples.x
+
+
+def test_a_link_result_without_its_fields_is_rejected():
+    data = solve(SCENES[1]).model_dump()
+    del data["links"][0]["samples"]
+    with pytest.raises(ValidationError, match="samples"):
+        Result.model_validate(data)
+
+
+def test_the_response_schema_lists_the_link_fields():
+    props = Result.model_json_schema(mode="serialization")["$defs"]["LinkResult"]["properties"]
+    assert {"samples", "max_abs_M", "max_stress"} <= set(props)
