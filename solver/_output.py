@@ -151,14 +151,18 @@ class LinkFields:
 
 def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, message: str, residual: float,
                  reasons: list[str], elapsed: float, method: str, tol: float, estimate: float | None,
-                 iterations: int, load_steps: int, loads: np.ndarray | None) -> Result:
-    """The result of the state ``z`` (n,) of ``prob`` (spec units; link fields on first use)."""
+                 iterations: int, load_steps: int, loads: np.ndarray | None, E: np.ndarray | None = None) -> Result:
+    """The result of the state ``z`` (n,) of ``prob`` (spec units; link fields on first use).
+
+    ``E`` (l, 10): link end quantities to report (an extrapolated answer's), instead of the flow
+    of ``z`` on ``prob``'s grid."""
     spec, units = model.spec, model.units
     Lr, Fr, Mr = model.L_ref, model.F_ref, model.M_ref
     lu, fu = units.length, units.force
     st = _result_static(model)
     disc = prob.disc
-    E = prob.end_quantities(z, prob.end_states(z))
+    if E is None:
+        E = prob.end_quantities(z, prob.end_states(z))
     w = model.load_values if loads is None else loads
     hv = (E[:, 8:10] * (Fr / fu)).tolist()
     links_out = [

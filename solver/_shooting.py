@@ -699,33 +699,50 @@ def step_doubling(z, J, load, flow, asm, flow_fine, asm_fine):  # pragma: no cov
 
     The problem with twice the steps (``flow_fine``/``asm_fine``) has its solution
     at ``z_f = z + dz``, ``J dz = -G_fine(z)``, to first order (``J`` the converged
-    coarse Jacobian; it differs from the fine one by the discretization error).
+    coarse Jacobian at ``z``; it differs from the fine one by the discretization
+    error).  The same factorization gives the coarse solution to full accuracy,
+    ``z_c = z + dz_c``, ``J dz_c = -G(z)`` (``z`` met the residual tolerance only),
+    so that both can be extrapolated.
 
     Returns
     -------
     estimate : float
-        ``max(end_change(E(z), E_fine(z_f)), max|G_fine(z)|)``; ``inf`` if the
+        ``max(end_change(E(z_c), E_fine(z_f)), max|G_fine(z)|)``; ``inf`` if the
         step fails (non-finite flow, singular ``J``).
     z_fine : ndarray, shape (n,)
     residual_fine : float
         ``max|G_fine(z_fine)|`` (``inf`` if the step failed).
+    E, E_fine : ndarray, shape (l, 10)
+        Link end quantities of ``z_c`` (coarse grid) and of ``z_fine`` (fine grid).
+    z_c : ndarray, shape (n,)
     """
+    nl = asm[5].shape[0]
+    failed = (np.inf, z.copy(), np.inf, np.zeros((nl, 10)), np.zeros((nl, 10)), z.copy())
     y1f, Sf, _, ok = _all_flows(z, False, False, *flow_fine)
+    y1c, Sc, _, okc = _all_flows(z, False, False, *flow)
+    if not (ok and okc):
+        return failed
     G, _ = _assemble(z, y1f, Sf, load, False, *asm_fine)
-    if not ok or not maxabs(G) < np.inf:
-        return np.inf, z.copy(), np.inf
+    Gc, _ = _assemble(z, y1c, Sc, load, False, *asm)
+    if not maxabs(G) < np.inf:
+        return failed
+    rhs = np.empty((z.shape[0], 2))
+    rhs[:, 0] = -G
+    rhs[:, 1] = -Gc
     try:
-        dz = np.linalg.solve(J, -G)
+        dz = np.linalg.solve(J, rhs)
     except Exception:  # noqa: BLE001 - numba raises a generic error for singular matrices
-        return np.inf, z.copy(), np.inf
-    zf = z + dz
+        return failed
+    zf = z + dz[:, 0]
+    zc = z + dz[:, 1]
     y1ff, Sff, _, okf = _all_flows(zf, False, False, *flow_fine)
-    y1c, _, _, okc = _all_flows(z, False, False, *flow)
-    if not (okf and okc):
-        return np.inf, z.copy(), np.inf
-    est = end_change(_end_quantities(z, y1c, asm), _end_quantities(zf, y1ff, asm_fine))
+    y1cc, _, _, okcc = _all_flows(zc, False, False, *flow)
+    if not (okf and okcc):
+        return failed
+    Ec = _end_quantities(zc, y1cc, asm)
+    Ef = _end_quantities(zf, y1ff, asm_fine)
     Gf, _ = _assemble(zf, y1ff, Sff, load, False, *asm_fine)
-    return max(est, maxabs(G)), zf, maxabs(Gf)
+    return max(end_change(Ec, Ef), maxabs(G)), zf, maxabs(Gf), Ec, Ef, zc
 
 
 def problem_for(model: Model, disc: Discretization) -> Problem:

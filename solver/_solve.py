@@ -3,13 +3,17 @@ error estimation, and the result.
 
 Flow of one :func:`solve`::
 
-    spec -> build_model -> choose segments/steps (a priori, from loads and tol)
+    spec -> cached model (tables; a dict spec seen before only has its loads validated)
+         -> choose segments/steps (a priori, from loads and tol)
          -> continuation in the load factor lam (0 -> 1) with damped Newton
+            (compiled, :mod:`solver._continuation`)
          -> model "auto": switch links to Timoshenko where the estimated shear
             deflection exceeds tol, re-solve warm
-         -> Richardson check: re-solve with twice the steps; if the change
-            exceeds tol, refine and repeat
-         -> result (spec units)
+         -> step doubling: one Newton step on twice the steps estimates the
+            coarse solution's error; above tol, refine and repeat
+         -> answer: the Richardson extrapolation of the coarse and the doubled
+            solution (the estimate bounds its error)
+         -> result (spec units; the fields along the links on first use)
 """
 
 from __future__ import annotations
@@ -289,21 +293,45 @@ def _angle_jump(prob: Problem, za: np.ndarray, zb: np.ndarray, mask: np.ndarray)
     return float(angle_jump(prob.end_states(za), prob.end_states(zb), za, zb, mask))
 
 
-def _richardson(model: Model, prob: Problem, r: IterationResult, load_unit: np.ndarray
-                ) -> tuple[float, np.ndarray, float]:
+def _richardson(prob: Problem, r: IterationResult, load_unit: np.ndarray) -> _Doubling | None:
     """Error estimate of the converged ``r`` by step doubling, at the cost of one Newton
-    step on the problem with twice the steps (:func:`solver._shooting.step_doubling`).
-
-    Returns ``(estimate, z_fine, residual of z_fine on the doubled grid)``; ``estimate`` is
-    ``inf`` when the step fails."""
-    if r.jac is None:
-        return math.inf, r.z, math.inf
+    step on the problem with twice the steps (:func:`solver._shooting.step_doubling`);
+    None when the step fails or the step cap stops the doubling."""
     fine = prob.doubled()
-    if fine is None:
-        return math.inf, r.z, math.inf  # the cap stopped the doubling: no valid estimate
-    est, zf, res_f = step_doubling(r.z, r.jac, load_unit, prob._flow_args, prob._asm_args, fine._flow_args,
-                                   fine._asm_args)
-    return float(est), zf, float(res_f)
+    if r.jac is None or fine is None:
+        return None
+    est, zf, res_f, Ec, Ef, zc = step_doubling(r.z, r.jac, load_unit, prob._flow_args, prob._asm_args,
+                                               fine._flow_args, fine._asm_args)
+    if not math.isfinite(est):
+        return None
+    return _Doubling(float(est), fine, zf, float(res_f), zc, Ec, Ef)
+
+
+@dataclass
+class _Doubling:
+    """A step-doubling check: the estimate of the coarse solution's error, the doubled problem and
+    its solution ``z`` (one Newton step from the coarse one) with residual, the coarse solution
+    ``z_coarse`` made fully accurate by one Newton step, and the link end quantities of both,
+    ``E_coarse`` and ``E_fine`` (l, 10)."""
+
+    estimate: float
+    fine: Problem
+    z: np.ndarray
+    residual: float
+    z_coarse: np.ndarray
+    E_coarse: np.ndarray
+    E_fine: np.ndarray
+
+
+def richardson_extrapolation(z_coarse: np.ndarray, z_fine: np.ndarray, E_coarse: np.ndarray, E_fine: np.ndarray,
+                             order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Richardson extrapolation of a solution on h and h/2 of a method of ``order`` p:
+    ``x = x_fine + (x_fine - x_coarse) / (2^p - 1)`` for the unknowns and the link end quantities.
+
+    It removes the leading ``h^p`` error term.  Where the convergence is slower (order q <= p + 1)
+    the answer is still no worse than ``x_fine``; the coarse error estimate bounds both."""
+    a = 1.0 / (2.0**order - 1.0)
+    return z_fine + a * (z_fine - z_coarse), E_fine + a * (E_fine - E_coarse)
 
 
 def _shear_estimates(model: Model, prob: Problem, z: np.ndarray) -> np.ndarray:
@@ -402,42 +430,50 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 disc = disc.with_shear(tuple(shear))
                 prob = problem_for(model, disc)
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
+    E_answer: np.ndarray | None = None  # with z_answer: the extrapolated answer
+    z_answer = r.z
     if r.converged and opts.steps is None and warm is None:
         for attempt in range(MAX_REFINEMENTS + 1):
-            step_est, z_fine, res_f = _richardson(model, prob, r, run.load_unit)
-            if not math.isfinite(step_est):
+            dbl = _richardson(prob, r, run.load_unit)
+            if dbl is None:
                 estimate = None
                 r.message = ("converged; no error estimate: the step-doubling check failed (singular Jacobian "
                              "or a non-finite flow on the finer grid)")
                 break
-            estimate = step_est
+            estimate = dbl.estimate
             verified = disc
             if estimate <= tol:
-                # local extrapolation: answer with the step-doubled solution (one Newton step away, its
-                # residual checked); the estimate, the coarse solution's error, bounds its error
-                fine = prob.doubled()
-                assert fine is not None  # the estimate exists
-                ok = True
-                if not res_f <= _residual_tol(tol):
-                    r_f = run.newton(fine, z_fine, 1.0, run.max_iter)
-                    ok, z_fine, res_f = r_f.converged, r_f.z, r_f.residual
+                # answer with the Richardson extrapolation of the coarse and the step-doubled solution
+                # (one Newton step away, its residual checked); the estimate, the coarse solution's
+                # error, bounds the error of both
+                ok, z_fine, E_fine = True, dbl.z, dbl.E_fine
+                if not dbl.residual <= _residual_tol(tol):
+                    r_f = run.newton(dbl.fine, dbl.z, 1.0, run.max_iter)
+                    ok, z_fine = r_f.converged, r_f.z
+                    dbl.residual = r_f.residual
+                    E_fine = dbl.fine.end_quantities(z_fine, dbl.fine.end_states(z_fine))
                 if ok:
-                    r = IterationResult(z_fine, True, r.iterations, res_f, r.message, r.full_steps)
-                    prob, disc = fine, fine.disc
+                    z_answer, E_answer = richardson_extrapolation(dbl.z_coarse, z_fine, dbl.E_coarse, E_fine,
+                                                                  disc.tableau.order)
+                    r = IterationResult(z_fine, True, r.iterations, dbl.residual, r.message, r.full_steps)
+                    prob, disc = dbl.fine, dbl.fine.disc
                 break
             finer = _capped(disc.refined(1.2 * (estimate / tol) ** (1.0 / disc.tableau.order)))
             if attempt == MAX_REFINEMENTS or finer.steps == disc.steps:
                 break  # out of refinements, or at the step cap: the result says that the estimate exceeds tol
             disc = finer
             prob = problem_for(model, disc)
-            r = run.newton(prob, z_fine, 1.0, run.max_iter)
+            r = run.newton(prob, dbl.z, 1.0, run.max_iter)
             if not r.converged:
                 estimate = None  # the estimate belonged to the coarser grid's solution
                 break
     if not r.converged and "singular" in r.message and r.jac is not None:
         r.message += _free_motion(model, prob, r.jac)
-    result = build_result(model, prob, r.z, r.converged, r.message, r.residual, reasons, time.perf_counter() - t0,
-                          method.name, tol, estimate, run.iterations, run.load_steps, loads)
+    if E_answer is None:
+        z_answer = r.z
+    result = build_result(model, prob, z_answer, r.converged, r.message, r.residual, reasons,
+                          time.perf_counter() - t0, method.name, tol, estimate, run.iterations, run.load_steps,
+                          loads, E_answer)
     # later warm starts (sweeps, live edits) use the coarser discretization that met tol
     result._state = SolveState(r.z, verified if estimate is not None and estimate <= tol else disc, reasons)
     return result

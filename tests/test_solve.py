@@ -8,6 +8,7 @@ from reference.frisch_fay import cantilever_tip, circle_under_end_moment
 from specs import cantilever
 
 from solver import METHODS, solve
+from solver._solve import richardson_extrapolation
 
 # (k = P L^2 / EI, force direction alpha): several magnitudes and directions
 TIP_CASES = [(0.5, math.pi / 2), (1.0, math.pi / 2), (3.0, math.pi / 2), (10.0, math.pi / 2),
@@ -181,3 +182,28 @@ def test_step_cap_reports_the_estimate_above_tol():
     assert res.error_estimate is not None and res.error_estimate > 1e-8
     assert "exceeds tol" in res.message
     assert err <= res.error_estimate
+
+
+def test_richardson_extrapolation_removes_the_leading_term():
+    # x(h) = 1 + h^p + h^(p + 1): extrapolating h = 0.1 and 0.05 leaves an O(h^(p + 1)) error
+    p = 4
+    x = {h: 1.0 + h**p + h ** (p + 1) for h in (0.1, 0.05)}
+    z, E = richardson_extrapolation(np.array([x[0.1]]), np.array([x[0.05]]), np.full((1, 10), x[0.1]),
+                                    np.full((1, 10), x[0.05]), p)
+    expected = -(0.05 ** (p + 1)) * 2.0**p / (2.0**p - 1.0)  # what is left of the h^(p+1) terms
+    assert z[0] - 1.0 == pytest.approx(expected, rel=1e-9)
+    assert abs(z[0] - 1.0) < 0.1 * abs(x[0.05] - 1.0)
+    assert np.all(E == z[0])
+
+
+@pytest.mark.parametrize("tol", [1e-3, 1e-6, 1e-9])
+def test_the_answer_beats_the_fixed_grid_it_was_checked_on(tol):
+    # the default answers with the extrapolation of the verified grid and its doubling: more accurate
+    # (against Frisch-Fay) than the doubled grid alone, at every tol (the coarse solve only meets
+    # tol's residual; the estimate step makes it exact before extrapolating)
+    res = solve(cantilever(P=1.0, tol=tol))
+    fixed = solve(cantilever(P=1.0, tol=1e-12, steps=res.links[0].steps, segments=res.links[0].segments))
+    assert res.converged and fixed.converged
+    err, err_fixed = _tip_error(res, 1.0, math.pi / 2), _tip_error(fixed, 1.0, math.pi / 2)
+    assert err < 0.5 * err_fixed
+    assert res.error_estimate is not None and err <= res.error_estimate
