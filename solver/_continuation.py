@@ -14,6 +14,7 @@ step control, and the branch guard.  Per load step::
 
 The start is a converged state at ``lam = 0`` and its tangent (the driver
 provides them: the undeformed state with cached factors, or a Newton solve).
+At ``lam = 1`` the same call can run the step-doubling error estimate.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from ._newton import CONVERGED, ROUNDING, TIME_LIMIT, run_iteration
-from ._shooting import _all_flows, grown_ok, maxabs, maxabs_masked
+from ._shooting import _all_flows, grown_ok, maxabs, maxabs_masked, step_doubling
 
 __all__ = ["run_continuation", "gap", "angle_jump", "DIRECT_RATE", "CONT_MAX_ITER", "CONT_MIN_DAMPING",
            "CORRECTOR_MAX", "CORRECTOR_RATIO", "PRED_TURN_MAX", "MIN_DLAM", "MAX_CONT_ATTEMPTS", "FAST_STEP_ITERS",
@@ -79,7 +80,7 @@ def _tangent(J, rhs):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res_tol, max_iter, lb, ub, min_damping,
-                     t_end, flow, asm, load_unit, rhs_unit):  # pragma: no cover - compiled
+                     t_end, flow, asm, load_unit, rhs_unit, double, flow_fine, asm_fine):  # pragma: no cover - compiled
     """Trace ``lam`` from 0 to 1 from the converged zero-load state ``z0`` (see the module docstring).
 
     Parameters
@@ -102,6 +103,9 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
         Smallest line-search step of a direct solve.
     load_unit : ndarray, shape (nr,)
         ``B_L w``: the load term at ``lam = 1``; ``rhs_unit`` (n,) is ``[B_L w; 0]``.
+    double : bool
+        Whether to run :func:`solver._shooting.step_doubling` at ``lam = 1`` with the doubled
+        problem's ``flow_fine, asm_fine`` (the error estimate, in the same call).
 
     Returns
     -------
@@ -113,6 +117,9 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
         The last corrector's status (:data:`solver._newton.STATUS_MESSAGES`), ``its_max`` the
         iterations it was allowed.
     lam, load_steps, iterations, last_iterations, residual, full : float, int, int, int, float, bool
+    doubling : tuple
+        :func:`solver._shooting.step_doubling`'s outputs at the end state (estimate ``inf`` when not
+        run or failed).
     """
     z = z0.copy()
     y1 = y1_0
@@ -167,8 +174,12 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
         if dlam < MIN_DLAM:
             outcome = STALLED
             break
+    nl = asm[5].shape[0]
+    doubling = (np.inf, z.copy(), np.inf, np.zeros((nl, 10)), np.zeros((nl, 10)), z.copy())
     if lam >= 1.0:
+        if double and J.shape[0] > 0:
+            doubling = step_doubling(z, J, load_unit, flow, asm, flow_fine, asm_fine)
         return (z, y1, J, REACHED, last_status, its_max, lam, load_steps, iterations, last_its, last_res,
-                last_full)
+                last_full, doubling)
     return (last_z, last_y1, last_J, outcome, last_status, its_max, lam, load_steps, iterations, last_its,
-            last_res, last_full)
+            last_res, last_full, doubling)

@@ -123,7 +123,7 @@ def _shear(h: float, v: float, psi: float, s: float) -> tuple[float, float, floa
 @njit(cache=True)
 def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.ndarray, nsteps: np.ndarray,
                   A: np.ndarray, b: np.ndarray, record: bool, sens: bool, y1: np.ndarray, S_out: np.ndarray,
-                  path: np.ndarray) -> bool:
+                  path: np.ndarray, work: tuple) -> bool:
     """Integrate segment ``k`` into ``y1[k]`` (and ``S_out[k]`` when ``sens``); returns finiteness.
 
     The right-hand side depends on the state only through the angle and the
@@ -134,23 +134,26 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
         forward  f = (eta' + k m,  L (h sin th - v cos th),  L cos th,  L sin th),  k = (L/EI0) I0/I(u)
         inverse  f = (psi' - k m,  L (h sin th - v cos th),  L cos eta, L sin eta), th from the known psi
         J_y f    nonzero only in column 0 (angle) and at (0, 1) = +-k
+
+    ``work`` holds the scratch arrays of :func:`work_arrays` (one set serves every segment).
     """
     ns = b.shape[0]
-    kq = np.empty((ns, 4))
-    ks = np.empty((ns, 4, 4))  # stage sensitivities, columns psi0, m0, h, v
-    ss0 = np.empty(4)
-    ss1 = np.empty(4)
+    kq, ks, ss0, ss1, hA, y, S = work  # stages; stage sensitivities (columns psi0, m0, h, v); ...
     ell = par[k, 0]
     flex = par[k, 1]
     shear = par[k, 2]
     inverse = int(par[k, 3]) == MODE_INVERSE
     n = nsteps[k]
     step = par[k, 4] / n
-    hA = step * A
+    for i in range(ns):
+        for j in range(ns):
+            hA[i, j] = step * A[i, j]
     hh = hv[k, 0]
     vv = hv[k, 1]
-    y = y0[k].copy()
-    S = np.zeros((4, 4))  # d(y) / d(psi0, m0, h, v)
+    for i in range(4):
+        y[i] = y0[k, i]
+        for j in range(4):
+            S[i, j] = 0.0  # d(y) / d(psi0, m0, h, v)
     S[0, 0] = 1.0
     S[1, 1] = 1.0
     if record:
@@ -241,6 +244,13 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
 
 
 @njit(cache=True)
+def work_arrays(ns: int) -> tuple:  # pragma: no cover - compiled
+    """Scratch arrays of :func:`_flow_segment` for a tableau of ``ns`` stages."""
+    return (np.empty((ns, 4)), np.empty((ns, 4, 4)), np.empty(4), np.empty(4), np.empty((ns, ns)), np.empty(4),
+            np.empty((4, 4)))
+
+
+@njit(cache=True)
 def flow_segments_opt(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.ndarray, nsteps: np.ndarray,
                       A: np.ndarray, b: np.ndarray, record: bool, sens: bool
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -251,8 +261,9 @@ def flow_segments_opt(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.n
     S = np.zeros((nseg, 4, 6))
     path = np.zeros((nseg, nmax + 1 if record else 1, 4))
     ok = np.ones(nseg, dtype=np.bool_)
+    work = work_arrays(b.shape[0])
     for k in range(nseg):
-        ok[k] = _flow_segment(k, par, y0, hv, aux, nsteps, A, b, record, sens, y1, S, path)
+        ok[k] = _flow_segment(k, par, y0, hv, aux, nsteps, A, b, record, sens, y1, S, path, work)
     return y1, S, path, ok
 
 

@@ -165,11 +165,12 @@ def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, me
         E = prob.end_quantities(z, prob.end_states(z))
     w = model.load_values if loads is None else loads
     hv = (E[:, 8:10] * (Fr / fu)).tolist()
+    fields = LinkFields(model, prob, z, E)
     links_out = [
         {"id": ln.id, "model": "timoshenko" if disc.shear[ln.index] > 0 else st.link_models[ln.index],
          "reason": reasons[ln.index], "h": hv[ln.index][0], "v": hv[ln.index][1], "length": ln.geom.length / lu,
          "segments": disc.segments[ln.index], "steps": disc.steps[ln.index],
-         "undeformed": st.undeformed[ln.index]}
+         "undeformed": st.undeformed[ln.index], "source": (fields, ln.index)}
         for ln in model.links]
     Ef = E.ravel()
     rot = Ef[st.end_angles] - st.kappa  # (2 l,) rotation of every link end
@@ -211,11 +212,7 @@ def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, me
          "time": elapsed, "method": method, "analysis": spec.analysis, "tol": tol, "error_estimate": estimate,
          "load_steps": load_steps, "units": {"length": spec.units.length, "force": spec.units.force},
          "joints": joints_out, "links": links_out, "reactions": reactions, "unknown_loads": unknown,
-         "warnings": list(model.warnings), "checks": []},
-        context={"link_fields": True})
-    fields = LinkFields(model, prob, z, E)
-    for i, ln in enumerate(result.links):
-        ln._fields = (fields, i)
+         "warnings": list(model.warnings), "checks": []})
     if spec.checks:
         result.checks = _evaluate_checks(spec, result)
     return result

@@ -4,16 +4,8 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    PrivateAttr,
-    ValidationInfo,
-    ValidatorFunctionWrapHandler,
-    computed_field,
-    model_validator,
-)
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, computed_field, model_validator
+from pydantic.json_schema import SkipJsonSchema
 
 __all__ = ["Result", "JointResult", "LinkResult", "LinkSamples", "Reaction", "CheckResult"]
 
@@ -61,33 +53,28 @@ class LinkResult(_Out):
     segments: int
     steps: int
     undeformed: dict[str, list[float]]
-    _fields: Any = PrivateAttr(default=None)   # (solver._output.LinkFields, link index) until read
-    _given: tuple[LinkSamples, float, float | None] | None = PrivateAttr(default=None)
+    # the link fields: given (a result read back from JSON: inputs named samples, max_abs_M, max_stress),
+    # or computed on first use from ``source`` = (solver._output.LinkFields, link index); plain excluded
+    # fields rather than private attributes, which cost a Python call per instance
+    samples_given: SkipJsonSchema[LinkSamples | None] = Field(default=None, alias="samples", exclude=True, repr=False)
+    max_abs_M_given: SkipJsonSchema[float | None] = Field(default=None, alias="max_abs_M", exclude=True, repr=False)
+    max_stress_given: SkipJsonSchema[float | None] = Field(default=None, alias="max_stress", exclude=True,
+                                                           repr=False)
+    source: SkipJsonSchema[Any] = Field(default=None, exclude=True, repr=False)
 
-    @model_validator(mode="wrap")
-    @classmethod
-    def _split_fields(cls, data: Any, handler: ValidatorFunctionWrapHandler, info: ValidationInfo) -> LinkResult:
-        """Accept ``samples``/``max_abs_M``/``max_stress`` as input (a result read back from JSON);
-        the solver validates without them (``context={"link_fields": True}``) and attaches them lazily."""
-        if (info.context is not None and info.context.get("link_fields")) or not isinstance(data, dict):
-            return handler(data)
-        data = dict(data)
-        missing = [k for k in ("samples", "max_abs_M") if k not in data]
-        if missing:
-            raise ValueError(f"a link result needs {' and '.join(missing)}")
-        samples = LinkSamples.model_validate(data.pop("samples"))
-        max_m = float(data.pop("max_abs_M"))
-        stress = data.pop("max_stress", None)
-        obj = handler(data)
-        obj._given = (samples, max_m, None if stress is None else float(stress))
-        return obj
+    @model_validator(mode="after")
+    def _fields_known(self) -> LinkResult:
+        if self.source is None and (self.samples_given is None or self.max_abs_M_given is None):
+            raise ValueError("a link result needs samples and max_abs_M")
+        return self
 
     def _link_fields(self) -> tuple[LinkSamples, float, float | None]:
-        if self._given is None:
-            fields, i = self._fields
-            self._given = fields.get(i)
-            self._fields = None
-        return self._given
+        if self.source is not None:
+            fields, i = self.source
+            d = self.__dict__
+            d["samples_given"], d["max_abs_M_given"], d["max_stress_given"] = fields.get(i)
+            d["source"] = None
+        return self.samples_given, self.max_abs_M_given, self.max_stress_given  # type: ignore[return-value]
 
     @computed_field  # type: ignore[prop-decorator]
     @property
@@ -107,10 +94,11 @@ class LinkResult(_Out):
         return self._link_fields()[0]
 
     def __eq__(self, other: object) -> bool:
-        if isinstance(other, LinkResult):
-            self._link_fields()
-            other._link_fields()
-        return super().__eq__(other)
+        if not isinstance(other, LinkResult):
+            return NotImplemented
+        self._link_fields()
+        other._link_fields()
+        return self.__dict__ == other.__dict__
 
     __hash__ = None  # type: ignore[assignment]
 

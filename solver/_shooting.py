@@ -45,7 +45,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 from numba import njit
 
-from ._kernel import MODE_FORWARD, MODE_INVERSE, Tableau, _flow_segment
+from ._kernel import MODE_FORWARD, MODE_INVERSE, Tableau, _flow_segment, work_arrays
 from ._model import N_E, Model
 from ._series import DEFAULT_GAUSS_POINTS, flow_segments_series, gauss_rule
 from ._shapes import gauss_legendre_panels
@@ -582,9 +582,10 @@ def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps
             path[:, : path_s.shape[1]] = path_s
         for r in range(ke):
             ok = ok and oks[r]
-    else:
+    elif ke > 0:
+        work = work_arrays(b.shape[0])
         for r in range(ke):
-            if not _flow_segment(r, par, y0e, hve, aux, nsteps, A, b, record, sens, y1e, Se, path):
+            if not _flow_segment(r, par, y0e, hve, aux, nsteps, A, b, record, sens, y1e, Se, path, work):
                 ok = False
     for r in range(ke):
         k = el[r]

@@ -21,6 +21,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import pickle
 import threading
 import time
 from collections import OrderedDict
@@ -153,8 +154,9 @@ def initial_discretization(model: Model, method: Method, tol: float, rho: np.nda
     opts = model.spec.solver
     tab = INTEGRATORS[opts.integrator]
     segs, steps = [], []
+    rates = rho.tolist()
     for ln in model.links:
-        r = rho[ln.index]
+        r = rates[ln.index]
         if ln.rigid:
             n_seg = 1
         elif opts.segments is not None:
@@ -215,8 +217,11 @@ class _Runner:
         rhs[: self.load_unit.size] = self.load_unit
         return rhs
 
-    def continuation(self, prob: Problem, rho_max: float, allow: bool) -> IterationResult:
-        """Trace lam from 0 to 1 (compiled: :func:`solver._continuation.run_continuation`).
+    def continuation(self, prob: Problem, rho_max: float, allow: bool, estimate: bool = False
+                     ) -> tuple[IterationResult, _Doubling | None]:
+        """Trace lam from 0 to 1 (compiled: :func:`solver._continuation.run_continuation`); with
+        ``estimate``, the step-doubling check of the end state in the same call (None when it
+        was not run or failed).
 
         The start is the undeformed state when it is the zero-load equilibrium (tangent from its
         cached factors), else a Newton solve at lam = 0 from the initial guess."""
@@ -233,7 +238,7 @@ class _Runner:
         else:
             start = self.newton(prob, prob.initial_guess(), 0.0, self.max_iter)
             if not start.converged:
-                return start
+                return start, None
             z = start.z
             y1 = prob.end_states(z)
             if start.jac is not None:
@@ -247,10 +252,12 @@ class _Runner:
             lb, ub = unbounded(prob.n)
         dlam = 1.0 if rho_max <= DIRECT_RATE else (DIRECT_RATE / rho_max) ** 2
         res_tol = _residual_tol(self.tol)
-        (zr, y1r, J, outcome, status, its_max, lam, steps, iterations, last_its, res, full) = run_continuation(
+        fine = prob.doubled() if estimate else None
+        (zr, y1r, J, outcome, status, its_max, lam, steps, iterations, last_its, res, full, dbl) = run_continuation(
             z, y1, z if t is None else t, t is not None, bool(allow), dlam, CORRECTIONS[self.method.correction],
             SEARCHES[self.method.line_search], prob.angle_mask, res_tol, int(self.max_iter), lb, ub, MIN_DAMPING,
-            float(self.t_end), prob._flow_args, prob._asm_args, self.load_unit, rhs)
+            float(self.t_end), prob._flow_args, prob._asm_args, self.load_unit, rhs, fine is not None,
+            (fine or prob)._flow_args, (fine or prob)._asm_args)
         self.iterations += int(iterations)
         self.load_steps += int(steps)
         prob.remember(zr, y1r)
@@ -260,8 +267,10 @@ class _Runner:
         elif outcome == STALLED:
             message = f"continuation stalled at load factor {lam:.4g}: {message}"
         done = outcome == REACHED
+        doubling = _Doubling(float(dbl[0]), fine, dbl[1], float(dbl[2]), dbl[5], dbl[3], dbl[4]) if (
+            fine is not None and done and math.isfinite(dbl[0])) else None
         return IterationResult(zr, done, int(last_its), float(res), "converged" if done else message,
-                               bool(full) and status != MAX_ITER, J if J.size else None)
+                               bool(full) and status != MAX_ITER, J if J.size else None), doubling
 
 
 def _free_motion(model: Model, prob: Problem, J: np.ndarray) -> str:
@@ -378,6 +387,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     run = _Runner(model, method, tol, t0 + limit if limit else math.inf, loads)
     reasons = [ln.reason for ln in model.links]
     cont_tol = tol
+    first_check: _Doubling | None = None  # the continuation's own step-doubling check
     if warm is not None:
         disc = warm.disc
         reasons = list(warm.reasons) or reasons
@@ -386,7 +396,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
         run.load_steps = 1
         if not r.converged and opts.continuation:
             rho = load_rates(model, loads)
-            r = run.continuation(prob, max(rho.tolist(), default=0.0), True)
+            r, _ = run.continuation(prob, max(rho.tolist(), default=0.0), True)
     else:
         rho = load_rates(model, loads)
         rho_max = max(rho.tolist(), default=0.0)
@@ -394,7 +404,10 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
         cont_tol = tol if rho_max <= DIRECT_RATE or not opts.continuation else max(tol, CONTINUATION_TOL)
         disc = initial_discretization(model, method, cont_tol, rho)
         prob = problem_for(model, disc)
-        r = run.continuation(prob, rho_max, opts.continuation)
+        # the estimate runs in the same call unless a later step changes the discretization
+        fused = opts.steps is None and tol >= cont_tol and not (
+            opts.model == "auto" and any(ln.shear_available > 0 for ln in model.links))
+        r, first_check = run.continuation(prob, rho_max, opts.continuation, estimate=fused)
     estimate: float | None = None
     verified = disc
     if r.converged and warm is None:
@@ -434,7 +447,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     z_answer = r.z
     if r.converged and opts.steps is None and warm is None:
         for attempt in range(MAX_REFINEMENTS + 1):
-            dbl = _richardson(prob, r, run.load_unit)
+            dbl = first_check if attempt == 0 and first_check is not None else _richardson(prob, r, run.load_unit)
+            first_check = None
             if dbl is None:
                 estimate = None
                 r.message = ("converged; no error estimate: the step-doubling check failed (singular Jacobian "
@@ -479,7 +493,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     return result
 
 
-_MODELS: OrderedDict[str, Model] = OrderedDict()
+_MODELS: OrderedDict[str | bytes, Model] = OrderedDict()
 _LOAD_FIELDS = ("Fx", "Fy", "M", "dx", "dy", "rotation")
 _MODELS_LOCK = threading.Lock()
 _LOADS = TypeAdapter(list[Load])
@@ -490,8 +504,8 @@ def cached_model(spec_in: Spec | dict | str) -> tuple[Model, np.ndarray]:
     an earlier spec that differs only in load values; returns ``(model, loads)``
     with this spec's scaled load values.
 
-    A dict spec is keyed by its own JSON text with the load values left out: the same
-    text validated before, so only its loads are validated again.  Other inputs are
+    A dict spec is keyed by its own data with the load values left out (:func:`_raw_key`):
+    the same data validated before, so only its loads are validated again.  Other inputs are
     validated first and keyed by the validated spec."""
     raw = _raw_key(spec_in) if isinstance(spec_in, dict) else None
     if raw is not None and isinstance(spec_in, dict):
@@ -509,7 +523,7 @@ def cached_model(spec_in: Spec | dict | str) -> tuple[Model, np.ndarray]:
     spec = load_spec(spec_in)
     # the structure: everything but the load values (which fields carry a load, and unknown loads, count)
     loads = [(ld.joint, [f for f in _LOAD_FIELDS if getattr(ld, f) is not None], ld.unknown) for ld in spec.loads]
-    key = raw or spec.model_dump_json(exclude={"loads"}) + json.dumps(loads)
+    key: str | bytes = raw or spec.model_dump_json(exclude={"loads"}) + json.dumps(loads)
     with _MODELS_LOCK:
         model = _MODELS.get(key)
         if model is not None:
@@ -524,16 +538,17 @@ def cached_model(spec_in: Spec | dict | str) -> tuple[Model, np.ndarray]:
     return model, _load_values(model, spec.loads)
 
 
-def _raw_key(data: dict) -> str | None:
-    """The JSON text of a dict spec with each load value replaced by whether it is given (None when
-    the dict is not plain JSON data)."""
+def _raw_key(data: dict) -> bytes | None:
+    """The pickle of a dict spec with each load value replaced by whether it is given (None when
+    it does not pickle).  Equal bytes mean equal data, so equal validation; equal data may still
+    pickle differently (a cache miss, never a wrong hit)."""
     loads = data.get("loads", [])
-    if not isinstance(loads, list) or not all(isinstance(ld, dict) for ld in loads):
+    if type(loads) is not list or not all(type(ld) is dict for ld in loads):
         return None
     shape = [{k: (v is not None) if k in _LOAD_FIELDS else v for k, v in ld.items()} for ld in loads]
     try:
-        return "raw:" + json.dumps({**data, "loads": shape}, allow_nan=False)
-    except (TypeError, ValueError):
+        return pickle.dumps({**data, "loads": shape}, protocol=5)
+    except Exception:  # noqa: BLE001 - anything that does not pickle is validated the long way
         return None
 
 

@@ -20,11 +20,11 @@ def _revalidated(res: Result) -> Result:
 @pytest.mark.parametrize("spec", SCENES, ids=["sixbar", "cantilever"])
 def test_link_fields_wait_for_first_use(spec):
     res = solve(spec)
-    assert all(ln._given is None and ln._fields is not None for ln in res.links)
-    holder = res.links[-1]._fields[0]
+    assert all(ln.samples_given is None and ln.source is not None for ln in res.links)
+    holder = res.links[-1].source[0]
     assert holder._values is None
     res.links[0].samples  # noqa: B018 - the access computes every link's fields at once
-    assert res.links[0]._fields is None and holder._values is not None
+    assert res.links[0].source is None and holder._values is not None
 
 
 @pytest.mark.parametrize("spec", SCENES, ids=["sixbar", "cantilever"])
@@ -34,7 +34,7 @@ def test_round_trip_through_json(spec):
     assert again.model_dump() == res.model_dump()
     assert again.model_dump_json() == res.model_dump_json()
     assert again == res
-    assert res.model_fields_set == set(Result.model_fields) and res._state is not None
+    assert res._state is not None
     for cls, objs in ((LinkSamples, [ln.samples for ln in res.links]), (LinkResult, res.links),
                       (JointResult, res.joints), (Reaction, res.reactions)):
         for obj in objs:
@@ -46,10 +46,10 @@ def test_round_trip_through_json(spec):
 def test_lazy_and_read_results_compare_equal():
     a, b = solve(SCENES[1]), solve(SCENES[1])
     a.links[0].samples  # noqa: B018 - materialize one of the two
-    assert b.links[0]._given is None
+    assert b.links[0].samples_given is None
     b.time = a.time  # (the wall time is the one field that differs)
     assert a == b  # equality reads the fields of both
-    assert b.links[0]._given is not None
+    assert b.links[0].samples_given is not None
 
 
 def test_max_abs_m_is_the_largest_sampled_moment():
@@ -85,3 +85,12 @@ def test_a_link_result_without_its_fields_is_rejected():
 def test_the_response_schema_lists_the_link_fields():
     props = Result.model_json_schema(mode="serialization")["$defs"]["LinkResult"]["properties"]
     assert {"samples", "max_abs_M", "max_stress"} <= set(props)
+
+
+def test_serialized_links_carry_the_fields_and_no_solver_internals():
+    link = solve(SCENES[1]).model_dump()["links"][0]
+    assert set(link) == {"id", "model", "reason", "h", "v", "length", "segments", "steps", "undeformed", "max_abs_M",
+                         "max_stress", "samples"}
+    for mode in ("validation", "serialization"):
+        props = Result.model_json_schema(mode=mode)["$defs"]["LinkResult"]["properties"]
+        assert not {"source", "samples_given", "max_abs_M_given", "max_stress_given"} & set(props)

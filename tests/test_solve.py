@@ -8,7 +8,8 @@ from reference.frisch_fay import cantilever_tip, circle_under_end_moment
 from specs import cantilever
 
 from solver import METHODS, solve
-from solver._solve import richardson_extrapolation
+from solver._solve import cached_model, richardson_extrapolation
+from solver._spec import SpecError, load_spec
 
 # (k = P L^2 / EI, force direction alpha): several magnitudes and directions
 TIP_CASES = [(0.5, math.pi / 2), (1.0, math.pi / 2), (3.0, math.pi / 2), (10.0, math.pi / 2),
@@ -207,3 +208,41 @@ def test_the_answer_beats_the_fixed_grid_it_was_checked_on(tol):
     err, err_fixed = _tip_error(res, 1.0, math.pi / 2), _tip_error(fixed, 1.0, math.pi / 2)
     assert err < 0.5 * err_fixed
     assert res.error_estimate is not None and err <= res.error_estimate
+
+
+def test_model_cache_reuses_the_tables_for_new_load_values():
+    m1, w1 = cached_model(cantilever(P=1.0, tol=1e-7))
+    m3, w3 = cached_model(cantilever(P=3.0, tol=1e-7))
+    assert m1 is m3
+    assert np.allclose(w3, 3.0 * w1, rtol=0, atol=1e-15) and np.any(w1 != 0)
+    # the answer through the cache equals the answer of a spec validated the long way
+    direct = solve(load_spec(cantilever(P=3.0, tol=1e-7)))
+    cached = solve(cantilever(P=3.0, tol=1e-7))
+    assert cached.joint("J2").x == direct.joint("J2").x and cached.joint("J2").y == direct.joint("J2").y
+
+
+def test_model_cache_keys_everything_but_the_load_values():
+    base, _ = cached_model(cantilever(P=1.0, tol=1e-7))
+    assert cached_model(cantilever(P=1.0, EI=2.0, tol=1e-7))[0] is not base
+    assert cached_model(cantilever(P=1.0, M=0.5, tol=1e-7))[0] is not base  # another load field is given
+    assert cached_model(cantilever(P=1.0, tol=1e-6))[0] is not base
+
+
+@pytest.mark.parametrize("value", [float("nan"), "abc", None])
+def test_a_bad_load_value_on_a_cached_structure_names_the_field(value):
+    cached_model(cantilever(P=1.0, alpha=math.pi / 3, tol=1e-7))
+    bad = cantilever(P=1.0, alpha=math.pi / 3, tol=1e-7)
+    bad["loads"][0]["Fy"] = value
+    if value is None:  # no longer a load on Fy: another structure, still valid (Fx remains)
+        assert solve(bad).converged
+        return
+    with pytest.raises(SpecError, match=r"loads\[0\]\.Fy"):
+        solve(bad)
+
+
+def test_values_that_are_not_plain_json_take_the_validating_path():
+    spec = cantilever(P=2.0, tol=1e-7)
+    spec["links"][0]["EI"] = np.float64(1.0)
+    spec["loads"][0]["Fy"] = np.float64(2.0)
+    res = solve(spec)
+    assert res.converged and _tip_error(res, 2.0, math.pi / 2) <= 1e-7
