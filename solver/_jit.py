@@ -4,13 +4,15 @@ numba's on-disk cache checks only the source file that defines a function, so
 a kernel compiled with another module's function inlined (``_shooting`` calls
 ``_kernel``; ``_newton`` calls both) would be loaded stale after that other
 module changed.  The cache directory is therefore keyed by the sources of all
-compiled modules together.  ``NUMBA_CACHE_DIR`` set by the user wins.
+compiled modules together; the directories of older sources in the package's
+own ``__pycache__`` are removed.  ``NUMBA_CACHE_DIR`` set by the user wins.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 from pathlib import Path
 
 import numba
@@ -40,8 +42,19 @@ def configure_cache() -> str | None:
         except OSError:
             continue
         numba.config.CACHE_DIR = str(target)  # type: ignore[attr-defined]
+        if base == here / "__pycache__":
+            _remove_stale(base, tag)
         return str(target)
     return None
+
+
+
+def _remove_stale(base: Path, keep: str) -> None:
+    """Delete the kernels compiled from other versions of the sources in this checkout's own cache
+    (never in the shared one under ``~/.cache``, which other checkouts may be using)."""
+    for old in base.glob("numba-*"):
+        if old.name != keep and old.is_dir():
+            shutil.rmtree(old, ignore_errors=True)
 
 
 configure_cache()
