@@ -81,12 +81,13 @@ def _tangent(J, rhs):  # pragma: no cover - compiled
 @njit(cache=True)
 def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res_tol, max_iter, lb, ub, min_damping,
                      t_end, flow, asm, load_unit, rhs_unit, double, flow_fine, asm_fine):  # pragma: no cover - compiled
-    """Trace ``lam`` from 0 to 1 from the converged zero-load state ``z0`` (see the module docstring).
+    """Trace ``lam`` from 0 to 1 from the zero-load state ``z0`` (see the module docstring).
 
     Parameters
     ----------
     z0 : ndarray, shape (n,)
-        Converged state at ``lam = 0``; ``y1_0`` (K, 4) its segment end states.
+        State at ``lam = 0`` (converged; or the initial guess, without a tangent, when no
+        converged start exists); ``y1_0`` (K, 4) its segment end states.
     t0 : ndarray, shape (n,)
         Tangent ``dz/dlam`` at ``z0`` (used when ``have_t``).
     allow : bool

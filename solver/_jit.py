@@ -13,11 +13,14 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import time
 from pathlib import Path
 
 import numba
 
 __all__ = ["COMPILED_MODULES", "configure_cache"]
+
+STALE_AGE = 3600.0  # s: cache directories of older sources are removed after this long unused
 
 COMPILED_MODULES = ("_kernel.py", "_series.py", "_shooting.py", "_newton.py", "_continuation.py", "_post.py")
 
@@ -49,12 +52,17 @@ def configure_cache() -> str | None:
 
 
 
-def _remove_stale(base: Path, keep: str) -> None:
+def _remove_stale(base: Path, keep: str, min_age: float = STALE_AGE) -> None:
     """Delete the kernels compiled from other versions of the sources in this checkout's own cache
-    (never in the shared one under ``~/.cache``, which other checkouts may be using)."""
+    (never in the shared one under ``~/.cache``, which other checkouts may be using), once they
+    are ``min_age`` seconds old (a process started before the sources changed may still use them)."""
+    now = time.time()
     for old in base.glob("numba-*"):
-        if old.name != keep and old.is_dir():
-            shutil.rmtree(old, ignore_errors=True)
+        try:
+            if old.name != keep and old.is_dir() and now - old.stat().st_mtime > min_age:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            continue
 
 
 configure_cache()

@@ -236,12 +236,12 @@ class _Runner:
             except np.linalg.LinAlgError:
                 t = None
         else:
+            # (a start that fails, e.g. a mechanism singular at zero load, still tries the load
+            # steps from the initial guess, without a tangent)
             start = self.newton(prob, prob.initial_guess(), 0.0, self.max_iter)
-            if not start.converged:
-                return start, None
-            z = start.z
+            z = start.z if start.converged else prob.initial_guess()
             y1 = prob.end_states(z)
-            if start.jac is not None:
+            if start.converged and start.jac is not None:
                 try:
                     t = solve_linear(start.jac, rhs)
                 except np.linalg.LinAlgError:
