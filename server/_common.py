@@ -9,7 +9,7 @@ import anyio
 from fastapi import HTTPException, Request
 from fastapi.responses import JSONResponse, Response
 
-from solver import Result, Spec, SpecError, load_spec
+from solver import Result, Spec, SpecError, load_spec, solve
 
 from ._limits import Limits
 
@@ -40,6 +40,12 @@ def check_spec(spec: Spec | dict[str, Any], limits: Limits) -> Spec:
     if spec.solver.time_limit is None or spec.solver.time_limit > budget:
         spec = spec.model_copy(update={"solver": spec.solver.model_copy(update={"time_limit": budget})})
     return spec
+
+
+def solved(spec: Spec) -> Result:
+    """``solve(spec)`` with the fields along the links computed too (call it in a worker thread: they are
+    otherwise computed on first use, which would be while serializing, on the event loop)."""
+    return solve(spec).compute_link_fields()
 
 
 def result_response(result: Result) -> Response:

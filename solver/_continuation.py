@@ -4,7 +4,8 @@ One call traces the whole path without returning to Python: tangent predictor,
 the damped iteration of :func:`solver._newton.run_iteration` as corrector,
 step control, and the branch guard.  Per load step::
 
-    rate     = d(max angle)/d(lam) along the tangent t  (one flow at z + eps t)
+    rate     = d(max angle)/d(lam) along the tangent t  (one flow at z + eps t; the secant of
+               the last two steps instead, above DENSE_LIMIT unknowns)
     dlam     = min(dlam, PRED_TURN_MAX / rate)          (the predictor turns no angle by more)
     z_pred   = z + dlam t
     z_new    = corrector(z_pred) at lam + dlam          (residual INTERMEDIATE before lam = 1)
@@ -44,7 +45,7 @@ TANGENT_EPS = 1e-6        # finite-difference step along the tangent (relative t
 REACHED, GAVE_UP, STALLED = 0, 1, 2  # outcome codes of run_continuation (besides the corrector's status)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def angle_jump(y1a, y1b, za, zb, mask):  # pragma: no cover - compiled
     """Largest change of any link end angle (end states ``y1`` (K, 4)) or angle unknown (``mask``)."""
     big = maxabs_masked(za - zb, mask)
@@ -55,7 +56,7 @@ def angle_jump(y1a, y1b, za, zb, mask):  # pragma: no cover - compiled
     return big
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def gap(y1_prev, y1_pred, y1_new, z_prev, z_pred, z_new, mask):  # pragma: no cover - compiled
     """The branch guard of a predictor-corrector step: ``(jump, limit)``.
 
@@ -66,7 +67,7 @@ def gap(y1_prev, y1_pred, y1_new, z_prev, z_pred, z_new, mask):  # pragma: no co
     return jump, max(CORRECTOR_MAX, CORRECTOR_RATIO * angle_jump(y1_prev, y1_pred, z_prev, z_pred, mask))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _tangent(J, rhs):  # pragma: no cover - compiled
     """``J^-1 rhs`` and whether it exists (False: singular or grown beyond the growth check)."""
     if J.shape[0] == 0:
@@ -78,9 +79,10 @@ def _tangent(J, rhs):  # pragma: no cover - compiled
     return t, grown_ok(t, rhs)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res_tol, max_iter, lb, ub, min_damping,
-                     t_end, flow, asm, load_unit, rhs_unit, double, flow_fine, asm_fine):  # pragma: no cover - compiled
+                     t_end, flow, asm, load_unit, rhs_unit, secant, double, flow_fine, asm_fine
+                     ):  # pragma: no cover - compiled
     """Trace ``lam`` from 0 to 1 from the zero-load state ``z0`` (see the module docstring).
 
     Parameters
@@ -104,6 +106,10 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
         Smallest line-search step of a direct solve.
     load_unit : ndarray, shape (nr,)
         ``B_L w``: the load term at ``lam = 1``; ``rhs_unit`` (n,) is ``[B_L w; 0]``.
+    secant : bool
+        Predict with the secant of the last two load steps instead of a new tangent (large systems,
+        where the tangent would cost one more dense factorization per step; the first tangent is
+        given).
     double : bool
         Whether to run :func:`solver._shooting.step_doubling` at ``lam = 1`` with the doubled
         problem's ``flow_fine, asm_fine`` (the error estimate, in the same call).
@@ -162,10 +168,13 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
         last_status, last_its, last_res, last_full = status, its, res, full
         last_z, last_y1, last_J = yn, y1n, Jn
         if ok and (not allow or jump <= limit or dlam <= MIN_DLAM):
+            if lam < target < 1.0 and secant:
+                t = (yn - z) / (target - lam)  # large systems: the secant, not another dense factorization
+                have_t = True
+            elif target < 1.0:
+                t, have_t = _tangent(Jn, rhs_unit)
             lam, z, y1, J = target, yn, y1n, Jn
             load_steps += 1
-            if lam < 1.0:
-                t, have_t = _tangent(Jn, rhs_unit)
             if its <= FAST_STEP_ITERS and jump <= 0.5 * limit:
                 dlam = min(1.0, dlam * 2.0)
             continue

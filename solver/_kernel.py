@@ -97,7 +97,7 @@ INTEGRATORS: dict[str, Tableau] = {
 (``series2`` .. ``series7``: straight or circular-arc links of uniform section, elastica only)."""
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _shear(h: float, v: float, psi: float, s: float) -> tuple[float, float, float, float]:
     """Shear angle gamma and d(theta)/d(psi, h, v) with theta = psi + gamma."""
     if s <= 0.0:
@@ -120,7 +120,7 @@ def _shear(h: float, v: float, psi: float, s: float) -> tuple[float, float, floa
     return g, s / den, -sn / den, c / den
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.ndarray, nsteps: np.ndarray,
                   A: np.ndarray, b: np.ndarray, record: bool, sens: bool, y1: np.ndarray, S_out: np.ndarray,
                   path: np.ndarray, work: tuple) -> bool:
@@ -243,14 +243,14 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
     return finite
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def work_arrays(ns: int) -> tuple:  # pragma: no cover - compiled
     """Scratch arrays of :func:`_flow_segment` for a tableau of ``ns`` stages."""
     return (np.empty((ns, 4)), np.empty((ns, 4, 4)), np.empty(4), np.empty(4), np.empty((ns, ns)), np.empty(4),
             np.empty((4, 4)))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def flow_segments_opt(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.ndarray, nsteps: np.ndarray,
                       A: np.ndarray, b: np.ndarray, record: bool, sens: bool
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -267,7 +267,7 @@ def flow_segments_opt(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.n
     return y1, S, path, ok
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def flow_segments(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.ndarray,
                   nsteps: np.ndarray, A: np.ndarray, b: np.ndarray, record: bool
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -56,14 +56,14 @@ STATUS_MESSAGES = {
 }
 
 
-@njit(cache=True)
+@njit(cache=True)  # (object mode inside: it takes the GIL for the clock read)
 def _now() -> float:  # pragma: no cover - compiled
     with objmode(t="float64"):
         t = time.perf_counter()
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def evaluate(y, jac, flow, asm, load_base, load_dir, border):  # pragma: no cover - compiled
     """Residual (m,), Jacobian (m, m) (empty unless ``jac``), finiteness, and the
     segment end states (K, 4) at ``y``.
@@ -97,7 +97,7 @@ def evaluate(y, jac, flow, asm, load_base, load_dir, border):  # pragma: no cove
     return G, J, ok and maxabs(G) < np.inf, y1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def bvls(A, b, lb, ub):  # pragma: no cover - compiled
     """Bounded-variable least squares ``min |A x - b|, lb <= x <= ub`` (active set, Stark-Parker style).
 
@@ -182,7 +182,7 @@ def bvls(A, b, lb, ub):  # pragma: no cover - compiled
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _correction(kind, J, G, y, lb, ub):  # pragma: no cover - compiled
     """Correction ``dy`` and whether it is usable (False: singular ``J``)."""
     n = y.shape[0]
@@ -203,12 +203,12 @@ def _correction(kind, J, G, y, lb, ub):  # pragma: no cover - compiled
     return xb - y, maxabs(xb) < np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _merit(G) -> float:  # pragma: no cover - compiled
     return 0.5 * float(G @ G)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_damping, t_end, flow, asm,
                   load_base, load_dir, border):  # pragma: no cover - compiled
     """Damped iteration from ``y0`` until ``max|G| <= tol`` (see the module docstring).

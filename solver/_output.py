@@ -19,7 +19,7 @@ import numpy as np
 
 from ._model import Model
 from ._post import FIELDS, sample_fields
-from ._result import CheckResult, LinkSamples, Result
+from ._result import CheckResult, FieldSource, LinkSamples, Result
 from ._shooting import Problem, problem_for
 from ._spec import Spec
 
@@ -90,7 +90,7 @@ def _result_static(model: Model) -> _ResultStatic:
     return st
 
 
-class LinkFields:
+class LinkFields(FieldSource):
     """The fields along every link of one solution, computed on first use (all links at once).
 
     Holds the solution ``z`` (n,) and its end quantities ``E`` (l, 10); a result's

@@ -15,7 +15,7 @@ FIELDS = ("u", "x", "y", "psi", "theta", "M", "N", "V")
 """Rows of :func:`sample_fields`' output, the :class:`~solver._result.LinkSamples` lists."""
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def sample_fields(u, sigma, m, x, y, link_of, offsets, E, shear, psi_known, inverse, start_xy, ell,
                   to_length, to_force, to_moment):  # pragma: no cover - compiled
     """Fields along all links (flat, link ``k`` owns ``[offsets[k], offsets[k+1])``).

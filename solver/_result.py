@@ -4,7 +4,18 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, computed_field, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    InstanceOf,
+    PrivateAttr,
+    SerializationInfo,
+    SerializerFunctionWrapHandler,
+    computed_field,
+    model_serializer,
+    model_validator,
+)
 from pydantic.json_schema import SkipJsonSchema
 
 __all__ = ["Result", "JointResult", "LinkResult", "LinkSamples", "Reaction", "CheckResult"]
@@ -36,6 +47,17 @@ class LinkSamples(_Out):
     y0: list[float] | None = None
 
 
+class FieldSource:
+    """What computes the fields along the links of a solver-made result (``solver._output.LinkFields``)."""
+
+    def get(self, i: int) -> tuple[LinkSamples, float, float | None]:
+        """``(samples, max_abs_M, max_stress)`` of link ``i``."""
+        raise NotImplementedError
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> FieldSource:
+        return self  # computes each value once and never changes it: copies may share it
+
+
 class LinkResult(_Out):
     """One link of a result: its model, end forces ``h, v`` and the fields along it.
 
@@ -54,19 +76,34 @@ class LinkResult(_Out):
     steps: int
     undeformed: dict[str, list[float]]
     # the link fields: given (a result read back from JSON: inputs named samples, max_abs_M, max_stress),
-    # or computed on first use from ``source`` = (solver._output.LinkFields, link index); plain excluded
-    # fields rather than private attributes, which cost a Python call per instance
-    samples_given: SkipJsonSchema[LinkSamples | None] = Field(default=None, alias="samples", exclude=True, repr=False)
-    max_abs_M_given: SkipJsonSchema[float | None] = Field(default=None, alias="max_abs_M", exclude=True, repr=False)
-    max_stress_given: SkipJsonSchema[float | None] = Field(default=None, alias="max_stress", exclude=True,
-                                                           repr=False)
-    source: SkipJsonSchema[Any] = Field(default=None, exclude=True, repr=False)
+    # or computed on first use from ``source`` = (a FieldSource, link index), which only the solver can
+    # give (JSON cannot make the instance); plain excluded fields rather than private attributes, which
+    # cost a Python call per instance
+    samples_given: LinkSamples | None = Field(default=None, alias="samples", exclude=True, repr=False,
+                                              description="required, unless the solver made the result")
+    max_abs_M_given: float | None = Field(default=None, alias="max_abs_M", exclude=True, repr=False,
+                                          description="required, unless the solver made the result")
+    max_stress_given: float | None = Field(default=None, alias="max_stress", exclude=True, repr=False)
+    source: SkipJsonSchema[tuple[InstanceOf[FieldSource], int] | None] = Field(default=None, exclude=True,
+                                                                                 repr=False)
 
     @model_validator(mode="after")
     def _fields_known(self) -> LinkResult:
         if self.source is None and (self.samples_given is None or self.max_abs_M_given is None):
             raise ValueError("a link result needs samples and max_abs_M")
         return self
+
+    @model_serializer(mode="wrap")
+    def _round_trip(self, handler: SerializerFunctionWrapHandler, info: SerializationInfo):  # type: ignore[no-untyped-def]
+        """Round-trip dumps leave computed fields out; these are inputs too, so they stay in.
+
+        (No return annotation: pydantic would take it for the serialized schema.)"""
+        data = handler(self)
+        if info.round_trip:
+            samples, max_m, stress = self._link_fields()
+            data["samples"] = samples.model_dump(mode="json" if info.mode_is_json() else "python", round_trip=True)
+            data["max_abs_M"], data["max_stress"] = max_m, stress
+        return data
 
     def _link_fields(self) -> tuple[LinkSamples, float, float | None]:
         if self.source is not None:
@@ -168,6 +205,13 @@ class Result(_Out):
         return type(self) is type(other) and self.__dict__ == other.__dict__
 
     __hash__ = None  # type: ignore[assignment]
+
+    def compute_link_fields(self) -> Result:
+        """Compute the fields along the links now (they are computed on first use otherwise), e.g. in a
+        worker thread before the result is serialized elsewhere; returns the result."""
+        for ln in self.links:
+            ln._link_fields()
+        return self
 
     @property
     def converged(self) -> bool:

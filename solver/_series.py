@@ -96,7 +96,7 @@ def gauss_rule(q: int) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(nodes, dtype=float), np.ascontiguousarray(weights, dtype=float)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _coefficients(order: int, ell: float, flex: float, curv: float, h: float, v: float,
                   psi0: float, m0: float, dpsi0: np.ndarray, dm0: np.ndarray,
                   p: np.ndarray, dp: np.ndarray, s: np.ndarray, ds: np.ndarray,
@@ -155,7 +155,7 @@ def _coefficients(order: int, ell: float, flex: float, curv: float, h: float, v:
         dp[k + 2, 5] -= r * c[k]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _horner(order: int, p: np.ndarray, dp: np.ndarray, t: float, grad: np.ndarray) -> float:
     """Value of ``sum_k p_k t^k`` and its gradient ``grad (6,)``."""
     val = p[order]
@@ -168,7 +168,7 @@ def _horner(order: int, p: np.ndarray, dp: np.ndarray, t: float, grad: np.ndarra
     return val
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def flow_segments_series(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, curv: np.ndarray,
                          nsteps: np.ndarray, order: int, gauss_nodes: np.ndarray,
                          gauss_weights: np.ndarray, record: bool

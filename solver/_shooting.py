@@ -149,7 +149,7 @@ def _checked(x: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def grown_ok(x: np.ndarray, rhs: np.ndarray) -> bool:  # pragma: no cover - compiled
     """Whether the solution ``x`` of ``J x = rhs`` is finite and grew by at most :data:`SINGULAR_GROWTH`."""
     return maxabs(x) <= SINGULAR_GROWTH * (1.0 + maxabs(rhs))  # NaN compares False
@@ -163,7 +163,7 @@ def solve_factored(lu: tuple, rhs: np.ndarray) -> np.ndarray:
     return _checked(x, rhs)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def maxabs(x: np.ndarray) -> float:  # pragma: no cover - compiled
     """``max |x|`` of a 1-D array (0 when empty, NaN if any entry is NaN, inf if infinite)."""
     out = 0.0
@@ -176,7 +176,7 @@ def maxabs(x: np.ndarray) -> float:  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def maxabs_masked(x: np.ndarray, mask: np.ndarray) -> float:  # pragma: no cover - compiled
     """``max |x[mask]|`` (0 when no entry is selected)."""
     out = 0.0
@@ -552,7 +552,7 @@ class _SampleLayout:
 
 
 # ------------------------------------------------------------------ compiled evaluation
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps, A, b, el, rg, start_cols, hv_cols,
                chord_x, chord_y, kappa0, turn):  # pragma: no cover - compiled
     """End states ``y1`` (K, 4) and sensitivities ``S`` (K, 4, 6) of every segment
@@ -614,7 +614,7 @@ def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps
     return y1, S, path, ok
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_seg, match_segs, match_next,
               match_rows, match_cols, J0, B_end, end_rows, end_cols):  # pragma: no cover - compiled
     """Residual ``G`` (n,) and, when ``jac``, Jacobian ``J`` (n, n); see the block
@@ -661,7 +661,7 @@ def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_s
     return G, J
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _end_quantities(z, y1, asm):  # pragma: no cover - compiled
     """Link end quantities ``E`` (l, 10) from the unknowns and the segment end states."""
     link_cols, link_hv, last_seg = asm[5], asm[6], asm[7]
@@ -676,7 +676,7 @@ def _end_quantities(z, y1, asm):  # pragma: no cover - compiled
     return E
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def end_change(Ea, Eb):  # pragma: no cover - compiled
     """Largest change between two sets of link end quantities (l, 10): end angles and
     positions absolutely (scaled units), forces and moments relative to ``1 + max|.|``."""
@@ -694,7 +694,7 @@ def end_change(Ea, Eb):  # pragma: no cover - compiled
     return max(geo, forces / (1.0 + fscale), moments / (1.0 + mscale))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def step_doubling(z, J, load, flow, asm, flow_fine, asm_fine):  # pragma: no cover - compiled
     """One-Newton-step Richardson estimate of the error of the converged ``z``.
 

@@ -47,6 +47,7 @@ from ._newton import CORRECTIONS, MAX_ITER, SEARCHES, STATUS_MESSAGES
 from ._output import build_result
 from ._result import Result
 from ._shooting import (
+    DENSE_LIMIT,
     MAX_STEPS,
     Discretization,
     Problem,
@@ -256,8 +257,8 @@ class _Runner:
         (zr, y1r, J, outcome, status, its_max, lam, steps, iterations, last_its, res, full, dbl) = run_continuation(
             z, y1, z if t is None else t, t is not None, bool(allow), dlam, CORRECTIONS[self.method.correction],
             SEARCHES[self.method.line_search], prob.angle_mask, res_tol, int(self.max_iter), lb, ub, MIN_DAMPING,
-            float(self.t_end), prob._flow_args, prob._asm_args, self.load_unit, rhs, fine is not None,
-            (fine or prob)._flow_args, (fine or prob)._asm_args)
+            float(self.t_end), prob._flow_args, prob._asm_args, self.load_unit, rhs, prob.n > DENSE_LIMIT,
+            fine is not None, (fine or prob)._flow_args, (fine or prob)._asm_args)
         self.iterations += int(iterations)
         self.load_steps += int(steps)
         prob.remember(zr, y1r)
@@ -366,8 +367,17 @@ def warm_up() -> None:
     """Compile the numba kernels now (from numba's on-disk cache after the first run).
 
     Every solve calls this before its clock starts, so that a ``time_limit``
-    never counts compilation; servers call it at start-up."""
-    _solve_model(build_model(load_spec(_WARM_UP_SPEC)))
+    never counts compilation; servers call it at start-up.  It reaches every
+    compiled function that Python calls: the continuation with its estimate,
+    the link fields, a warm start's Newton iteration and a separate step-doubling
+    check (``tests/test_solve.py`` checks that each has compiled)."""
+    model = build_model(load_spec(_WARM_UP_SPEC))
+    first = _solve_model(model).compute_link_fields()
+    _solve_model(model, warm=first._state)  # the Newton iteration called from Python
+    run = _Runner(model, METHODS["gmsm"](), 1e-8, math.inf, None)
+    prob = problem_for(model, first._state.disc)
+    r = run.newton(prob, first._state.z, 1.0, 5)
+    _richardson(prob, r, run.load_unit)  # the step-doubling check outside the continuation
 
 
 def solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarray | None = None,

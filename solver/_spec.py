@@ -61,7 +61,8 @@ class SpecError(ValueError):
 
 
 class _Base(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    # revalidate_instances: a spec never keeps (and later sees changes to) a model instance its caller owns
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, revalidate_instances="always")
 
 
 class Units(_Base):

@@ -1,5 +1,7 @@
 """Result objects: fields along the links computed on first use; round trips through JSON and pickle."""
 
+import copy
+import json
 import pickle
 
 import pytest
@@ -94,3 +96,29 @@ def test_serialized_links_carry_the_fields_and_no_solver_internals():
     for mode in ("validation", "serialization"):
         props = Result.model_json_schema(mode=mode)["$defs"]["LinkResult"]["properties"]
         assert not {"source", "samples_given", "max_abs_M_given", "max_stress_given"} & set(props)
+
+
+def test_deep_copies_before_the_fields_are_read():
+    res = solve(SCENES[0])
+    for copied in (copy.deepcopy(res), res.model_copy(deep=True)):
+        assert copied.links[1].samples.x == res.links[1].samples.x
+        assert copied.links[1].max_abs_M == res.links[1].max_abs_M
+
+
+def test_round_trip_dumps_keep_the_link_fields():
+    res = solve(SCENES[1])
+    for data in (res.model_dump(round_trip=True), json.loads(res.model_dump_json(round_trip=True))):
+        back = Result.model_validate(data)
+        assert back.links[0].samples == res.links[0].samples and back.links[0].max_abs_M == res.links[0].max_abs_M
+
+
+def test_json_cannot_supply_the_solver_side_source():
+    data = solve(SCENES[1]).model_dump()
+    data["links"][0]["source"] = [1, 2]
+    with pytest.raises(ValidationError):
+        Result.model_validate(data)
+
+
+def test_compute_link_fields_reads_every_link_now():
+    res = solve(SCENES[0]).compute_link_fields()
+    assert all(ln.source is None and ln.samples_given is not None for ln in res.links)

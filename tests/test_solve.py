@@ -246,3 +246,45 @@ def test_values_that_are_not_plain_json_take_the_validating_path():
     spec["loads"][0]["Fy"] = np.float64(2.0)
     res = solve(spec)
     assert res.converged and _tip_error(res, 2.0, math.pi / 2) <= 1e-7
+
+
+def test_compiled_entry_points_release_the_gil():
+    # server threads solve while the event loop runs: the compiled calls must not hold the GIL
+    from solver import _continuation, _newton, _post, _shooting
+
+    for fn in (_continuation.run_continuation, _newton.run_iteration, _shooting.step_doubling, _shooting._all_flows,
+               _shooting._assemble, _post.sample_fields):
+        assert fn.targetoptions.get("nogil") is True, fn
+
+
+def test_warm_up_compiles_every_kernel_python_calls():
+    # a time limit must never count compilation: after warm_up, no Python-level call compiles
+    from solver import _continuation, _newton, _post, _shooting, warm_up
+
+    warm_up()
+    for fn in (_continuation.run_continuation, _newton.run_iteration, _shooting.step_doubling, _shooting._all_flows,
+               _shooting._assemble, _shooting._end_quantities, _post.sample_fields):
+        assert fn.signatures, fn
+
+
+def test_a_spec_keeps_no_model_instance_its_caller_can_change():
+    from solver._spec import SolverOptions
+
+    options = SolverOptions(tol=1e-8)
+    spec = cantilever(P=1.0)
+    spec["solver"] = options
+    first = solve(spec)
+    options.tol = 1e-3
+    again = cantilever(P=1.0)
+    again["solver"] = SolverOptions(tol=1e-8)
+    assert solve(again).tol == first.tol == 1e-8
+
+
+def test_large_systems_continue_with_the_secant_predictor():
+    # 120 shooting segments: more unknowns than DENSE_LIMIT, so later load steps predict by the secant
+    from solver._shooting import DENSE_LIMIT
+
+    res = solve(cantilever(P=10.0, tol=1e-8, segments=120))
+    assert res.converged, res.message
+    assert res._state.z.size > DENSE_LIMIT and res.load_steps > 1
+    assert _tip_error(res, 10.0, math.pi / 2) <= 1e-8

@@ -9,9 +9,9 @@ from typing import Any
 import anyio
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
-from solver import SpecError, solve
+from solver import SpecError
 
-from .._common import check_spec
+from .._common import check_spec, solved
 
 router = APIRouter(prefix="/api", tags=["live"])
 
@@ -23,7 +23,7 @@ async def _answer(ws: WebSocket, msg: Any) -> dict[str, Any]:
     mid = msg.get("id")
     try:
         spec = check_spec(msg["spec"], app.state.limits)
-        result = await anyio.to_thread.run_sync(solve, spec, limiter=app.state.limiter)
+        result = await anyio.to_thread.run_sync(solved, spec, limiter=app.state.limiter)
     except SpecError as exc:
         return {"id": mid, "error": exc.to_list()}
     if app.state.scene is not None:

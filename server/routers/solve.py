@@ -7,9 +7,9 @@ from typing import Any
 from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse, Response
 
-from solver import Result, Spec, SpecError, build_model, format_table, solve, table_dict
+from solver import Result, Spec, SpecError, build_model, format_table, table_dict
 
-from .._common import check_spec, error_response, off_loop, result_response
+from .._common import check_spec, error_response, off_loop, result_response, solved
 
 router = APIRouter(prefix="/api", tags=["solve"])
 
@@ -21,7 +21,7 @@ async def solve_spec(spec: Spec, request: Request) -> Response:
     """Solve a mechanism; a solve that does not converge is a 200 result with ``status: failed``."""
     try:
         checked = check_spec(spec, request.app.state.limits)
-        result = await off_loop(request, solve, checked)
+        result = await off_loop(request, solved, checked)
     except SpecError as exc:
         return error_response(exc)
     scene = request.app.state.scene

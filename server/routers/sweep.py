@@ -43,6 +43,13 @@ def _done(joint: str, field: str, values: list[float], columns: list[str], table
                   **extra})
 
 
+def _with_fields(res: SweepResult) -> SweepResult:
+    """The fields along the links of every frame computed (in the worker thread, not while streaming)."""
+    for fr in res.frames:
+        fr.compute_link_fields()
+    return res
+
+
 async def _replay(res: SweepResult) -> AsyncIterator[bytes]:
     for k, (value, fr) in enumerate(zip(res.values, res.frames, strict=True)):
         yield _line({"type": "frame", "index": k, "total": len(res.frames), "value": float(value),
@@ -60,9 +67,9 @@ async def sweep_stream(body: SweepRequest, request: Request) -> Response:
             raise SpecError([("steps", f"this server sweeps at most {limits.max_sweep_steps} steps")])
         spec = check_spec(body.spec, limits)
         if body.arclength:
-            traced = await off_loop(request, lambda: arclength_sweep(
+            traced = await off_loop(request, lambda: _with_fields(arclength_sweep(
                 spec, field=body.field, stop=body.stop, steps=body.steps, start=body.start, load=body.load,
-                joint=body.joint, max_steps=limits.max_sweep_steps))
+                joint=body.joint, max_steps=limits.max_sweep_steps)))
             return StreamingResponse(_replay(traced), media_type="application/x-ndjson")
         plan = await off_loop(request, lambda: plan_sweep(spec, field=body.field, stop=body.stop, steps=body.steps,
                                                           start=body.start, load=body.load, joint=body.joint))
@@ -80,7 +87,7 @@ async def sweep_stream(body: SweepRequest, request: Request) -> Response:
                 yield _line({"type": "error", "detail": [{"field": "steps", "message":
                              f"sweep stopped after {limits.sweep_seconds:g} s at step {k}"}]})
                 return
-            fr = await off_loop(request, next, it)
+            fr = await off_loop(request, lambda: next(it).compute_link_fields())
             done.append(fr)
             payload = json.loads(fr.model_dump_json())
             yield _line({"type": "frame", "index": k, "total": len(plan.values), "value": float(value),
