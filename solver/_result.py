@@ -176,6 +176,9 @@ class Result(_Out):
 
     A solve that does not converge is a result with ``status = "failed"``,
     its ``message``, ``residual`` and ``iterations``; it is never an exception.
+    With an error estimate, ``residual`` is that of the step-doubled grid's
+    solution, and the reported values are the Richardson extrapolation of it
+    and the verified grid's solution; ``error_estimate`` bounds their error.
     """
 
     name: str
