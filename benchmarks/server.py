@@ -1,7 +1,9 @@
 """Server benchmark (issue 3, section 5): live-drag round trip and first page load.
 
 Live drag: a WebSocket client sends the six-bar with J2 moved a little each time
-(a new geometry per message, as when dragging) and waits for the result frame.
+(a new geometry per message, as when dragging a joint: the GCM tables and shooting
+problems are rebuilt) or with a new force at J2 (the cached model is reused), and
+waits for the result frame.
 Page load: headless Chromium (Debian's) loads the editor until its first solve is drawn.
 """
 
@@ -24,12 +26,17 @@ from server import create_app  # noqa: E402
 CHROMIUM = Path("/usr/bin/chromium")
 
 
-def live_drag(repeats: int = 60) -> dict:
+def live_drag(repeats: int = 60, what: str = "joint") -> dict:
+    """Round trips of edits: ``what = "joint"`` moves J2 to a new place every message (a new geometry:
+    the tables are rebuilt), ``"force"`` changes the load at J2 (the cached model is reused)."""
     spec = sixbar(Fy=1.0, tol=1e-8)
     times = []
     with TestClient(create_app()) as client, client.websocket_connect("/api/live") as ws:
         for k in range(repeats + 5):
-            spec["joints"][1]["x"] = -0.5889 + 0.0005 * (k % 20)
+            if what == "joint":
+                spec["joints"][1]["x"] = -0.5889 + 1e-4 * k  # never the same place twice
+            else:
+                spec["loads"][0]["Fy"] = 1.0 + 0.01 * k
             spec["links"][0].pop("length", None)
             t0 = time.perf_counter()
             ws.send_text(json.dumps({"id": k, "spec": spec}))
@@ -37,7 +44,8 @@ def live_drag(repeats: int = 60) -> dict:
             if k >= 5:  # the first few warm the kernel and the caches
                 times.append(time.perf_counter() - t0)
             assert msg["id"] == k and msg["result"]["status"] == "converged"
-    return {"scene": "live drag round trip, six-bar (websocket edit -> result)",
+    label = "a joint (new geometry each time)" if what == "joint" else "a force (same geometry)"
+    return {"scene": f"live drag round trip, six-bar, dragging {label}",
             "median_ms": statistics.median(times) * 1e3, "p90_ms": sorted(times)[int(0.9 * len(times))] * 1e3}
 
 
@@ -79,7 +87,7 @@ def page_load() -> dict | None:
 
 
 def run(repeats: int = 60) -> list[dict]:
-    rows = [live_drag(repeats)]
+    rows = [live_drag(repeats, "joint"), live_drag(repeats, "force")]
     pl = page_load()
     if pl:
         rows.append(pl)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -46,6 +47,13 @@ def solved(spec: Spec) -> Result:
     """``solve(spec)`` with the fields along the links computed too (call it in a worker thread: they are
     otherwise computed on first use, which would be while serializing, on the event loop)."""
     return solve(spec).compute_link_fields()
+
+
+def with_result(head: dict[str, Any], result: Result) -> str:
+    """JSON text of ``head`` (a non-empty dict) with ``"result"`` added: the result's own JSON spliced
+    in, not parsed and dumped again (that round trip costs more than the solve for a drag)."""
+    text = json.dumps(head, allow_nan=False)
+    return f'{text[:-1]}, "result": {result.model_dump_json()}}}'
 
 
 def result_response(result: Result) -> Response:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 from typing import Any
 
 import anyio
@@ -11,24 +12,27 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from solver import SpecError
 
-from .._common import check_spec, solved
+from .._common import check_spec, solved, with_result
 
 router = APIRouter(prefix="/api", tags=["live"])
 
 
-async def _answer(ws: WebSocket, msg: Any) -> dict[str, Any]:
+async def _answer(ws: WebSocket, msg: Any) -> str:
+    """The JSON text answering one message."""
     app = ws.app
     if not isinstance(msg, dict) or "spec" not in msg:
-        return {"id": None, "error": [{"field": "", "message": 'send {"id": n, "spec": {...}}'}]}
+        return json.dumps({"id": None, "error": [{"field": "", "message": 'send {"id": n, "spec": {...}}'}]})
     mid = msg.get("id")
+    if not isinstance(mid, int | str | None) and not (isinstance(mid, float) and math.isfinite(mid)):
+        mid = None  # ids are echoed: strings and finite numbers (JSON has no NaN)
     try:
         spec = check_spec(msg["spec"], app.state.limits)
         result = await anyio.to_thread.run_sync(solved, spec, limiter=app.state.limiter)
     except SpecError as exc:
-        return {"id": mid, "error": exc.to_list()}
+        return json.dumps({"id": mid, "error": exc.to_list()})
     if app.state.scene is not None:
         app.state.scene.show(result, [ld.model_dump() for ld in spec.loads])
-    return {"id": mid, "result": json.loads(result.model_dump_json())}
+    return with_result({"id": mid}, result)
 
 
 @router.websocket("/live")
@@ -60,7 +64,7 @@ async def live(ws: WebSocket) -> None:
             if not latest:
                 continue
             msg = latest.pop()
-            await ws.send_text(json.dumps(await _answer(ws, msg)))
+            await ws.send_text(await _answer(ws, msg))
 
     worker = asyncio.create_task(work())
     try:

@@ -13,7 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from solver import Result, Spec, SpecError, SweepResult, arclength_sweep, iter_sweep, plan_sweep, sweep_table
 
-from .._common import check_spec, error_response, off_loop
+from .._common import check_spec, error_response, off_loop, with_result
 
 router = APIRouter(prefix="/api", tags=["sweep"])
 
@@ -36,6 +36,10 @@ def _line(obj: dict[str, Any]) -> bytes:
     return (json.dumps(obj, allow_nan=False) + "\n").encode()
 
 
+def _frame_line(index: int, total: int, value: float, frame: Result) -> bytes:
+    return (with_result({"type": "frame", "index": index, "total": total, "value": value}, frame) + "\n").encode()
+
+
 def _done(joint: str, field: str, values: list[float], columns: list[str], table: Any, elapsed: float,
           **extra: Any) -> bytes:
     return _line({"type": "done", "joint": joint, "field": field, "values": values, "columns": columns,
@@ -52,8 +56,7 @@ def _with_fields(res: SweepResult) -> SweepResult:
 
 async def _replay(res: SweepResult) -> AsyncIterator[bytes]:
     for k, (value, fr) in enumerate(zip(res.values, res.frames, strict=True)):
-        yield _line({"type": "frame", "index": k, "total": len(res.frames), "value": float(value),
-                     "result": json.loads(fr.model_dump_json())})
+        yield _frame_line(k, len(res.frames), float(value), fr)
     yield _done(res.joint, res.load_field, res.values.tolist(), res.columns, res.table, res.elapsed,
                 turning_points=res.turning_points, message=res.message)
 
@@ -89,9 +92,7 @@ async def sweep_stream(body: SweepRequest, request: Request) -> Response:
                 return
             fr = await off_loop(request, lambda: next(it).compute_link_fields())
             done.append(fr)
-            payload = json.loads(fr.model_dump_json())
-            yield _line({"type": "frame", "index": k, "total": len(plan.values), "value": float(value),
-                         "result": payload})
+            yield _frame_line(k, len(plan.values), float(value), fr)
         columns, table = sweep_table(plan.spec, done)
         scene = request.app.state.scene
         if scene is not None:

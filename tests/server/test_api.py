@@ -96,6 +96,26 @@ def test_live_websocket_answers_newest(client):
         assert "not valid JSON" in json.loads(ws.receive_text())["error"][0]["message"]
 
 
+def test_live_answer_carries_the_whole_result(client):
+    # the result's JSON is spliced into the answer: it must parse to what the Python API serializes
+    with client.websocket_connect("/api/live") as ws:
+        ws.send_text(json.dumps({"id": "drag-1", "spec": sixbar(Fy=0.7)}))
+        answer = json.loads(ws.receive_text())
+    assert set(answer) == {"id", "result"} and answer["id"] == "drag-1"
+    expected = json.loads(solve(sixbar(Fy=0.7)).model_dump_json())
+    answer["result"].pop("time")
+    expected.pop("time")
+    assert answer["result"] == expected
+
+
+@pytest.mark.parametrize("mid", ["NaN", "Infinity", "[1, 2]"])
+def test_live_ids_that_are_not_plain_json_come_back_null(client, mid):
+    with client.websocket_connect("/api/live") as ws:
+        ws.send_text(f'{{"id": {mid}, "spec": {json.dumps(cantilever())}}}')
+        answer = json.loads(ws.receive_text())
+    assert answer["id"] is None and answer["result"]["status"] == "converged"
+
+
 def test_schema_examples_docs(client):
     assert "joints" in client.get("/api/schema").json()["properties"]
     names = [e["name"] for e in client.get("/api/examples").json()]
