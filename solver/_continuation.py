@@ -188,7 +188,7 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
     doubling = (np.inf, z.copy(), np.inf, np.zeros((nl, 10)), np.zeros((nl, 10)), z.copy())
     if lam >= 1.0:
         if double and J.shape[0] > 0:
-            doubling = step_doubling(z, J, load_unit, flow, asm, flow_fine, asm_fine)
+            doubling = step_doubling(z, y1, J, load_unit, flow, asm, flow_fine, asm_fine)
         return (z, y1, J, REACHED, last_status, its_max, lam, load_steps, iterations, last_its, last_res,
                 last_full, doubling)
     return (last_z, last_y1, last_J, outcome, last_status, its_max, lam, load_steps, iterations, last_its,

@@ -695,15 +695,16 @@ def end_change(Ea, Eb):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def step_doubling(z, J, load, flow, asm, flow_fine, asm_fine):  # pragma: no cover - compiled
+def step_doubling(z, y1c, J, load, flow, asm, flow_fine, asm_fine):  # pragma: no cover - compiled
     """One-Newton-step Richardson estimate of the error of the converged ``z``.
 
     The problem with twice the steps (``flow_fine``/``asm_fine``) has its solution
     at ``z_f = z + dz``, ``J dz = -G_fine(z)``, to first order (``J`` the converged
-    coarse Jacobian at ``z``; it differs from the fine one by the discretization
-    error).  The same factorization gives the coarse solution to full accuracy,
-    ``z_c = z + dz_c``, ``J dz_c = -G(z)`` (``z`` met the residual tolerance only),
-    so that both can be extrapolated.
+    coarse Jacobian at ``z``, ``y1c`` (K, 4) its coarse segment end states; ``J``
+    differs from the fine Jacobian by the discretization error).  The same
+    factorization gives the coarse solution to full accuracy, ``z_c = z + dz_c``,
+    ``J dz_c = -G(z)`` (``z`` met the residual tolerance only), so that both can
+    be extrapolated.
 
     Returns
     -------
@@ -720,11 +721,10 @@ def step_doubling(z, J, load, flow, asm, flow_fine, asm_fine):  # pragma: no cov
     nl = asm[5].shape[0]
     failed = (np.inf, z.copy(), np.inf, np.zeros((nl, 10)), np.zeros((nl, 10)), z.copy())
     y1f, Sf, _, ok = _all_flows(z, False, False, *flow_fine)
-    y1c, Sc, _, okc = _all_flows(z, False, False, *flow)
-    if not (ok and okc):
+    if not ok:
         return failed
     G, _ = _assemble(z, y1f, Sf, load, False, *asm_fine)
-    Gc, _ = _assemble(z, y1c, Sc, load, False, *asm)
+    Gc, _ = _assemble(z, y1c, Sf, load, False, *asm)  # (S is not read without the Jacobian)
     if not maxabs(G) < np.inf:
         return failed
     rhs = np.empty((z.shape[0], 2))

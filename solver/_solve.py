@@ -268,8 +268,7 @@ class _Runner:
         elif outcome == STALLED:
             message = f"continuation stalled at load factor {lam:.4g}: {message}"
         done = outcome == REACHED
-        doubling = _Doubling(float(dbl[0]), fine, dbl[1], float(dbl[2]), dbl[5], dbl[3], dbl[4]) if (
-            fine is not None and done and math.isfinite(dbl[0])) else None
+        doubling = _Doubling.of(dbl, fine) if fine is not None and done else None
         return IterationResult(zr, done, int(last_its), float(res), "converged" if done else message,
                                bool(full) and status != MAX_ITER, J if J.size else None), doubling
 
@@ -310,11 +309,8 @@ def _richardson(prob: Problem, r: IterationResult, load_unit: np.ndarray) -> _Do
     fine = prob.doubled()
     if r.jac is None or fine is None:
         return None
-    est, zf, res_f, Ec, Ef, zc = step_doubling(r.z, r.jac, load_unit, prob._flow_args, prob._asm_args,
-                                               fine._flow_args, fine._asm_args)
-    if not math.isfinite(est):
-        return None
-    return _Doubling(float(est), fine, zf, float(res_f), zc, Ec, Ef)
+    return _Doubling.of(step_doubling(r.z, prob.end_states(r.z), r.jac, load_unit, prob._flow_args, prob._asm_args,
+                                      fine._flow_args, fine._asm_args), fine)
 
 
 @dataclass
@@ -331,6 +327,12 @@ class _Doubling:
     z_coarse: np.ndarray
     E_coarse: np.ndarray
     E_fine: np.ndarray
+
+    @classmethod
+    def of(cls, out: tuple, fine: Problem) -> _Doubling | None:
+        """From :func:`solver._shooting.step_doubling`'s outputs (None when the check failed)."""
+        est, zf, res_f, Ec, Ef, zc = out
+        return cls(float(est), fine, zf, float(res_f), zc, Ec, Ef) if math.isfinite(est) else None
 
 
 def richardson_extrapolation(z_coarse: np.ndarray, z_fine: np.ndarray, E_coarse: np.ndarray, E_fine: np.ndarray,
@@ -398,6 +400,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     reasons = [ln.reason for ln in model.links]
     cont_tol = tol
     first_check: _Doubling | None = None  # the continuation's own step-doubling check
+    auto_shear = opts.model == "auto" and any(ln.shear_available > 0 for ln in model.links)
     if warm is not None:
         disc = warm.disc
         reasons = list(warm.reasons) or reasons
@@ -415,8 +418,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
         disc = initial_discretization(model, method, cont_tol, rho)
         prob = problem_for(model, disc)
         # the estimate runs in the same call unless a later step changes the discretization
-        fused = opts.steps is None and tol >= cont_tol and not (
-            opts.model == "auto" and any(ln.shear_available > 0 for ln in model.links))
+        fused = opts.steps is None and tol >= cont_tol and not auto_shear
         r, first_check = run.continuation(prob, rho_max, opts.continuation, estimate=fused)
     estimate: float | None = None
     verified = disc
@@ -431,12 +433,11 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 disc = disc.with_steps(want)
                 prob = problem_for(model, disc)
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
-        if r.converged and opts.model == "auto" and disc.tableau.series and any(
-                ln.shear_available > 0 for ln in model.links):
+        if r.converged and auto_shear and disc.tableau.series:
             for ln in model.links:
                 if not ln.rigid and ln.shear_available > 0:
                     reasons[ln.index] = f"auto: integrator {disc.tableau.name} (power series) is elastica only"
-        elif r.converged and opts.model == "auto" and any(ln.shear_available > 0 for ln in model.links):
+        elif r.converged and auto_shear:
             est = _shear_estimates(model, prob, r.z)
             shear = list(disc.shear)
             for ln in model.links:
