@@ -10,7 +10,11 @@ previous unit tangent ``t = (t_z, t_lam)``::
 
 with ``G_lam = -[B_L dw; 0]`` (the swept load varies as ``w0 + lam dw``).
 The bordered matrix stays regular at limit points.  A turning point is where
-``t_lam`` changes sign.
+``t_lam`` changes sign.  Every frame carries the stability of its equilibrium; where
+the load turns or the number of negative modes changes between two frames, the
+critical point inside that step is located on the test function
+``tau = sign(det dG/dz) sigma_min(dG/dz)`` (zero at limit and bifurcation points) and
+reported with its load and equilibrium (``critical_points``).
 """
 
 from __future__ import annotations
@@ -19,14 +23,16 @@ import time
 
 import numpy as np
 
+from ._branch import LOCATE_ITERS, critical_test
 from ._continuation import CONT_MAX_ITER
-from ._methods import METHODS, iterate
+from ._methods import METHODS, Method, iterate
 from ._model import Model
 from ._result import Result
 from ._shooting import Problem, solve_linear
 from ._solve import SolveState, _angle_jump, problem_for, solve_model
 from ._spec import Spec
-from ._sweep import SweepResult, plan_sweep, sweep_table
+from ._sweep import CriticalFrame, SweepPlan, SweepResult, plan_sweep, sweep_table
+from ._threads import small_system_threads
 
 __all__ = ["arclength_sweep"]
 
@@ -37,6 +43,7 @@ MAX_DS_FACTOR = 8.0       # ds never exceeds this many first steps
 RESIDUAL_TOL = 1e-11
 CORRECTOR_FRACTION = 0.5  # a corrector travelling further than this many ds has left the path
 MAX_TURN = 0.15           # rad: largest change of any link angle per step
+LOCATE_S_TOL = 1e-12      # critical points: step-length bracket, relative to the step
 
 
 def _tangent(J: np.ndarray, g_lam: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
@@ -83,6 +90,12 @@ def arclength_sweep(spec_in: Spec | dict | str, *, field: str, stop: float, step
     """
     t0 = time.perf_counter()
     plan = plan_sweep(spec_in, field=field, stop=stop, steps=max(steps, 2), start=start, load=load, joint=joint)
+    with small_system_threads(plan.model.n_unknowns):
+        return _trace(plan, t0, field=field, stop=stop, steps=steps, start=start, max_steps=max_steps)
+
+
+def _trace(plan: SweepPlan, t0: float, *, field: str, stop: float, steps: int, start: float,
+           max_steps: int | None) -> SweepResult:
     model, k = plan.model, plan.slot
     scale = model.slots[k].scale
     w0 = model.load_values.copy()
@@ -112,6 +125,7 @@ def arclength_sweep(spec_in: Spec | dict | str, *, field: str, stop: float, step
     ds0 = abs(1.0 / steps) / max(abs(t[-1]), 1e-12)
     ds = ds0
     turning: list[int] = []
+    critical: list[CriticalFrame] = []
     message = "reached the stop value"
     limit = max_steps or 20 * steps
     while len(frames) < limit:
@@ -135,17 +149,28 @@ def arclength_sweep(spec_in: Spec | dict | str, *, field: str, stop: float, step
         except np.linalg.LinAlgError:
             message = f"singular bordered system at load factor {y[-1]:.4g} (a bifurcation point?)"
             break
-        if np.sign(t[-1]) != np.sign(tk[-1]) and tk[-1] != 0.0:
+        turned = bool(np.sign(t[-1]) != np.sign(tk[-1]) and tk[-1] != 0.0)
+        if turned:
             turning.append(len(frames))
         lam = float(y[-1])
         if lam >= 1.0:
             # land exactly on the stop value
-            last = solve_model(model, warm=SolveState(y[:-1], prob.disc, plan.state.reasons), loads=w0 + dw)
-            frames.append(last)
-            lams.append(1.0)
-            break
-        frames.append(_frame(model, prob, y[:-1], w0 + lam * dw, plan.state))
+            frame = solve_model(model, warm=SolveState(y[:-1], prob.disc, plan.state.reasons), loads=w0 + dw)
+            lam = 1.0
+        else:
+            frame = _frame(model, prob, y[:-1], w0 + lam * dw, plan.state)
+        before, now = frames[-1].stability, frame.stability
+        if turned or (before is not None and now is not None and before.negative_modes != now.negative_modes):
+            found = _locate_on_arc(prob, method, w0, dw, yk, tk, ds)
+            if found is not None:
+                lam_c = float(found[-1])
+                res_c = _frame(model, prob, found[:-1], w0 + lam_c * dw, plan.state)
+                critical.append(CriticalFrame("limit" if turned else "bifurcation",
+                                              float(start + lam_c * (stop - start)), len(frames), res_c))
+        frames.append(frame)
         lams.append(lam)
+        if lam >= 1.0:
+            break
         if r.iterations < TARGET_ITERS:
             ds = min(ds * GROW, MAX_DS_FACTOR * ds0)
         elif r.iterations > TARGET_ITERS + 2:
@@ -154,4 +179,48 @@ def arclength_sweep(spec_in: Spec | dict | str, *, field: str, stop: float, step
         message = f"stopped after {limit} steps at load factor {lams[-1]:.4g}"
     values = start + np.array(lams) * (stop - start)
     columns, table = sweep_table(plan.spec, frames)
-    return SweepResult(plan.joint, field, values, frames, time.perf_counter() - t0, columns, table, turning, message)
+    return SweepResult(plan.joint, field, values, frames, time.perf_counter() - t0, columns, table, turning, message,
+                       critical)
+
+
+def _locate_on_arc(prob: Problem, method: Method, w0: np.ndarray, dw: np.ndarray, yk: np.ndarray, tk: np.ndarray,
+                   ds: float) -> np.ndarray | None:
+    """The critical point inside the arc-length step ``yk -> yk + ds tk`` (shapes (n + 1,)): the root of
+    ``tau = sign(det J) sigma_min(J)`` (``J = dG/dz``, singular at limit and bifurcation points) over the
+    step length ``s`` in ``(0, ds]``, by regula falsi (Illinois); None when ``tau`` keeps its sign
+    (an even number of crossings) or a point fails."""
+
+    def at(s: float) -> tuple[np.ndarray, float] | None:
+        system = prob.system(1.0, w0, direction=dw, border=(tk, yk, s))
+        r = iterate(method, system, yk + s * tk, RESIDUAL_TOL, CONT_MAX_ITER)
+        if not r.converged or r.jac is None:
+            return None
+        return r.z, critical_test(r.jac[:-1, :-1])
+
+    a, b = at(0.0), at(ds)
+    if a is None or b is None or a[1] * b[1] > 0.0:
+        return None
+    sa, sb, fa, fb = 0.0, ds, a[1], b[1]
+    best = a if abs(fa) < abs(fb) else b
+    side = 0
+    for _ in range(LOCATE_ITERS):
+        s = (sa * fb - sb * fa) / (fb - fa)
+        if not sa < s < sb:
+            s = 0.5 * (sa + sb)
+        m = at(s)
+        if m is None:
+            return best[0]
+        best = m if abs(m[1]) < abs(best[1]) else best
+        if m[1] * fa > 0.0:
+            sa, fa = s, m[1]
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            sb, fb = s, m[1]
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        if sb - sa <= LOCATE_S_TOL * ds or m[1] == 0.0:
+            break
+    return best[0]

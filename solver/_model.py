@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.polynomial import polynomial as P
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import maximum_bipartite_matching
 
+from ._matching import maximum_bipartite_matching
 from ._shapes import LinkGeometry, build_geometry, taper_law
 from ._spec import Link, Poly, Spec, SpecError, load_spec
 from ._units import FORCE_UNITS, LENGTH_UNITS, UnitSystem
@@ -479,7 +479,8 @@ def _structural_check(model: Model) -> None:
         ri += [r] * len(cols)
         ci += sorted(cols)
     graph = csr_matrix((np.ones(len(ri)), (ri, ci)), shape=(len(model.rows), n))
-    match = maximum_bipartite_matching(graph, perm_type="column")
+    # Hopcroft-Karp of our own: scipy's takes exponential time on ladder-like tables (scipy issue 26147)
+    match = maximum_bipartite_matching(graph.indptr, graph.indices, graph.shape)
     unmatched_rows = np.flatnonzero(match < 0)
     if unmatched_rows.size == 0:
         return

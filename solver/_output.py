@@ -22,6 +22,7 @@ from ._post import FIELDS, sample_fields
 from ._result import CheckResult, FieldSource, LinkSamples, Result
 from ._shooting import Problem, problem_for
 from ._spec import Spec
+from ._stability import StabilityInfo
 
 __all__ = ["MIN_SAMPLES", "LinkFields", "build_result"]
 
@@ -151,11 +152,12 @@ class LinkFields(FieldSource):
 
 def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, message: str, residual: float,
                  reasons: list[str], elapsed: float, method: str, tol: float, estimate: float | None,
-                 iterations: int, load_steps: int, loads: np.ndarray | None, E: np.ndarray | None = None) -> Result:
+                 iterations: int, load_steps: int, loads: np.ndarray | None, E: np.ndarray | None = None,
+                 stability: StabilityInfo | None = None) -> Result:
     """The result of the state ``z`` (n,) of ``prob`` (spec units; link fields on first use).
 
     ``E`` (l, 10): link end quantities to report (an extrapolated answer's), instead of the flow
-    of ``z`` on ``prob``'s grid."""
+    of ``z`` on ``prob``'s grid; ``stability``: the equilibrium's stability test (scaled)."""
     spec, units = model.spec, model.units
     Lr, Fr, Mr = model.L_ref, model.F_ref, model.M_ref
     lu, fu = units.length, units.force
@@ -207,10 +209,17 @@ def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, me
     status: Literal["converged", "failed"] = "converged" if converged else "failed"
     if converged and estimate is not None and estimate > tol:
         message = f"converged, but the error estimate {estimate:.2g} exceeds tol {tol:.0e}"
+    stab = None
+    if stability is not None and converged:
+        # (9 digits: the discretized test resolves ~1e-5 relative, and BLAS kernels differ in the last
+        # bits between threads with differently aligned arrays)
+        low = float(f"{stability.lowest * Fr / fu:.9g}") if math.isfinite(stability.lowest) else None
+        stab = {"stable": stability.stable, "negative_modes": stability.negative_modes, "lowest_eigenvalue": low,
+                "critical": stability.critical}
     result = Result.model_validate(
         {"name": spec.name, "status": status, "message": message, "residual": residual, "iterations": iterations,
          "time": elapsed, "method": method, "analysis": spec.analysis, "tol": tol, "error_estimate": estimate,
-         "load_steps": load_steps, "units": {"length": spec.units.length, "force": spec.units.force},
+         "load_steps": load_steps, "stability": stab, "units": {"length": spec.units.length, "force": spec.units.force},
          "joints": joints_out, "links": links_out, "reactions": reactions, "unknown_loads": unknown,
          "warnings": list(model.warnings), "checks": []})
     if spec.checks:

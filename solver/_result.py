@@ -18,7 +18,7 @@ from pydantic import (
 )
 from pydantic.json_schema import SkipJsonSchema
 
-__all__ = ["Result", "JointResult", "LinkResult", "LinkSamples", "Reaction", "CheckResult"]
+__all__ = ["Result", "JointResult", "LinkResult", "LinkSamples", "Reaction", "CheckResult", "Stability"]
 
 
 class _Out(BaseModel):
@@ -163,6 +163,22 @@ class Reaction(_Out):
     M: float
 
 
+class Stability(_Out):
+    """Whether a static equilibrium is stable: the reduced Hessian of the potential energy
+    (the second variation on the constraint manifold, prescribed motions held; see
+    :mod:`solver._stability`).
+
+    ``negative_modes`` counts its negative eigenvalues (0: stable); ``lowest_eigenvalue``
+    is its lowest eigenvalue per unit ``int dpsi^2 ds`` (force units: a straight cantilever
+    column under an axial load P has ``pi^2 EI / (4 L^2) - P``); ``critical`` marks a
+    neutral equilibrium (lowest eigenvalue zero to the test's resolution)."""
+
+    stable: bool
+    negative_modes: int
+    lowest_eigenvalue: float | None
+    critical: bool = False
+
+
 class CheckResult(_Out):
     key: str
     value: float
@@ -192,6 +208,9 @@ class Result(_Out):
     tol: float
     error_estimate: float | None
     load_steps: int
+    stability: Stability | None = Field(
+        default=None, description="static forward results with solver.stability on: whether the equilibrium is "
+        "stable; None for inverse analyses, failed solves, or models too large for the dense test")
     units: dict[str, str]
     joints: list[JointResult]
     links: list[LinkResult]
@@ -245,6 +264,12 @@ class Result(_Out):
             f"(tol {self.tol:.0e}), method {self.method}"
         ]
         lu, fu = self.units["length"], self.units["force"]
+        if self.stability is not None:
+            stb = self.stability
+            low = "" if stb.lowest_eigenvalue is None else f", lowest eigenvalue {stb.lowest_eigenvalue:.6g} {fu}"
+            word = ("stable" if stb.stable else "CRITICAL (neutral)" if stb.critical else
+                    f"UNSTABLE ({stb.negative_modes} negative mode{'s' if stb.negative_modes != 1 else ''})")
+            lines.append(f"  stability: {word}{low}")
         for j in self.joints:
             lines.append(f"  joint {j.id:>6}: x={j.x:.6g} y={j.y:.6g} {lu}  dx={j.dx:.6g} dy={j.dy:.6g} {lu}  "
                          f"rot={j.rotation:.6g} rad")

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import TypeAdapter, ValidationError
 
+from ._branch import follow_stable_path
 from ._continuation import (
     DIRECT_RATE,
     GAVE_UP,
@@ -57,6 +58,8 @@ from ._shooting import (
     step_doubling,
 )
 from ._spec import Load, Spec, load_spec
+from ._stability import StabilityInfo, assess_stability
+from ._threads import small_system_threads
 
 __all__ = ["solve", "solve_model", "SolveState", "warm_up"]
 
@@ -218,35 +221,36 @@ class _Runner:
         rhs[: self.load_unit.size] = self.load_unit
         return rhs
 
+    def zero_state(self, prob: Problem) -> tuple[np.ndarray, np.ndarray | None]:
+        """The zero-load state and its tangent ``dz/dlam`` (None when the Jacobian is singular): the
+        undeformed state when it is the zero-load equilibrium (tangent from its cached factors),
+        else a Newton solve at lam = 0 from the initial guess (a start that fails, e.g. a mechanism
+        singular at zero load, returns the initial guess without a tangent)."""
+        zero = prob.zero_load()
+        rhs = self._load_rhs(prob)
+        if zero is not None:
+            try:
+                return zero[0], solve_factored(zero[2], rhs)
+            except np.linalg.LinAlgError:
+                return zero[0], None
+        start = self.newton(prob, prob.initial_guess(), 0.0, self.max_iter)
+        if not start.converged or start.jac is None:
+            return (start.z if start.converged else prob.initial_guess()), None
+        try:
+            return start.z, solve_linear(start.jac, rhs)
+        except np.linalg.LinAlgError:
+            return start.z, None
+
     def continuation(self, prob: Problem, rho_max: float, allow: bool, estimate: bool = False
                      ) -> tuple[IterationResult, _Doubling | None]:
         """Trace lam from 0 to 1 (compiled: :func:`solver._continuation.run_continuation`); with
         ``estimate``, the step-doubling check of the end state in the same call (None when it
         was not run or failed).
 
-        The start is the undeformed state when it is the zero-load equilibrium (tangent from its
-        cached factors), else a Newton solve at lam = 0 from the initial guess."""
-        zero = prob.zero_load()
+        The start is :meth:`zero_state`."""
+        z, t = self.zero_state(prob)
         rhs = self._load_rhs(prob)
-        t: np.ndarray | None = None
-        if zero is not None:
-            z = zero[0]
-            y1 = prob.end_states(z)
-            try:
-                t = solve_factored(zero[2], rhs)
-            except np.linalg.LinAlgError:
-                t = None
-        else:
-            # (a start that fails, e.g. a mechanism singular at zero load, still tries the load
-            # steps from the initial guess, without a tangent)
-            start = self.newton(prob, prob.initial_guess(), 0.0, self.max_iter)
-            z = start.z if start.converged else prob.initial_guess()
-            y1 = prob.end_states(z)
-            if start.converged and start.jac is not None:
-                try:
-                    t = solve_linear(start.jac, rhs)
-                except np.linalg.LinAlgError:
-                    t = None
+        y1 = prob.end_states(z)
         if self.method.correction == "bounded":
             lb, ub = _bounds(prob, prob.initial_guess())
         else:
@@ -386,7 +390,8 @@ def solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarr
                 method_name: str | None = None, tol: float | None = None) -> Result:
     """Solve a built model (see :func:`solve`); ``loads`` overrides the load values (scaled)."""
     warm_up()
-    return _solve_model(model, warm=warm, loads=loads, method_name=method_name, tol=tol)
+    with small_system_threads(model.n_unknowns):
+        return _solve_model(model, warm=warm, loads=loads, method_name=method_name, tol=tol)
 
 
 def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarray | None = None,
@@ -394,6 +399,9 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     t0 = time.perf_counter()
     opts = model.spec.solver
     tol = opts.tol if tol is None else tol
+    check_stability = opts.stability and not model.inverse
+    stab: StabilityInfo | None = None  # of the continuation's state, when it is the answer's branch
+    notes: list[str] = []  # of stable path-following
     method = METHODS[method_name or opts.method]()
     limit = opts.time_limit
     run = _Runner(model, method, tol, t0 + limit if limit else math.inf, loads)
@@ -420,6 +428,19 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
         # the estimate runs in the same call unless a later step changes the discretization
         fused = opts.steps is None and tol >= cont_tol and not auto_shear
         r, first_check = run.continuation(prob, rho_max, opts.continuation, estimate=fused)
+        if r.converged and check_stability:
+            stab = assess_stability(model, prob, r.z)
+            if stab is not None and stab.negative_modes > 0 and opts.stable_path:
+                # the continuation landed on an unstable equilibrium: re-trace the load on the stable path
+                run.load_steps = 0  # (the steps of the stable re-trace count)
+                path = follow_stable_path(run, prob, run.zero_state(prob)[0])
+                notes = path.notes
+                if path.result.converged:
+                    r = run.newton(prob, path.result.z, 1.0, run.max_iter)
+                    first_check, stab = None, None  # (both belonged to the unstable state)
+                else:
+                    notes = notes + [f"the load continuation's unstable equilibrium is reported ({stab.negative_modes} "
+                                     f"negative mode{'s' if stab.negative_modes != 1 else ''})"]
     estimate: float | None = None
     verified = disc
     if r.converged and warm is None:
@@ -496,9 +517,19 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
         r.message += _free_motion(model, prob, r.jac)
     if E_answer is None:
         z_answer = r.z
-    result = build_result(model, prob, z_answer, r.converged, r.message, r.residual, reasons,
+    if r.converged and check_stability and (stab is None or warm is not None):
+        stab = assess_stability(model, prob, z_answer)
+    message = r.message
+    if notes:
+        message = f"{message}; {'; '.join(notes)}"
+    if r.converged and stab is not None and not stab.stable:
+        message += (f"; the equilibrium is {'critical (neutral)' if stab.critical else 'unstable'}: "
+                    f"{stab.negative_modes} negative mode{'s' if stab.negative_modes != 1 else ''} of the reduced "
+                    f"Hessian, lowest eigenvalue {stab.lowest * model.F_ref / model.units.force:.4g} "
+                    f"{model.spec.units.force}")
+    result = build_result(model, prob, z_answer, r.converged, message, r.residual, reasons,
                           time.perf_counter() - t0, method.name, tol, estimate, run.iterations, run.load_steps,
-                          loads, E_answer)
+                          loads, E_answer, stab)
     # later warm starts (sweeps, live edits) use the coarser discretization that met tol
     result._state = SolveState(r.z, verified if estimate is not None and estimate <= tol else disc, reasons)
     return result
@@ -594,6 +625,7 @@ def solve(spec: Spec | dict | str, *, warm: SolveState | None = None) -> Result:
     warm_up()
     t0 = time.perf_counter()
     model, loads = cached_model(spec)
-    result = _solve_model(model, warm=warm, loads=loads)
+    with small_system_threads(model.n_unknowns):
+        result = _solve_model(model, warm=warm, loads=loads)
     result.time = time.perf_counter() - t0
     return result

@@ -351,6 +351,10 @@ class SolverOptions(_Base):
     continuation: bool = True
     closure_tol: Annotated[float, Field(gt=0, le=0.05)] = 1e-3
     time_limit: Annotated[float, Field(gt=0)] | None = None
+    # test the stability of a static equilibrium (the reduced Hessian) ...
+    stability: bool = True
+    # ... and, when the answer is unstable, re-trace the load on the stable path (branch switching)
+    stable_path: bool = True
 
     @field_validator("tol", mode="before")
     @classmethod

@@ -20,11 +20,31 @@ from ._solve import (
     solve_model,
 )
 from ._spec import Load, Spec, SpecError, load_spec
+from ._threads import small_system_threads
 
-__all__ = ["sweep", "plan_sweep", "iter_sweep", "sweep_table", "SweepPlan", "SweepResult", "SWEEP_FIELDS"]
+__all__ = ["sweep", "plan_sweep", "iter_sweep", "sweep_table", "SweepPlan", "SweepResult", "CriticalFrame",
+           "SWEEP_FIELDS"]
 
 SWEEP_FIELDS = ("Fx", "Fy", "M", "dx", "dy", "rotation")
 MAX_SWEEP_STEPS = 5000
+
+
+@dataclass
+class CriticalFrame:
+    """A critical point located on an arc-length path: a limit point (the load turns) or a
+    bifurcation (a stability change without a turn), between frames ``after_frame - 1`` and
+    ``after_frame``, with its swept load ``value`` (spec units) and the equilibrium there."""
+
+    kind: str
+    value: float
+    after_frame: int
+    result: Result
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "value": self.value, "after_frame": self.after_frame,
+                "joints": {j.id: {"x": j.x, "y": j.y, "dx": j.dx, "dy": j.dy, "rotation": j.rotation}
+                           for j in self.result.joints},
+                "stability": None if self.result.stability is None else self.result.stability.model_dump()}
 
 
 @dataclass
@@ -38,6 +58,8 @@ class SweepResult:
     frames : list of Result
     turning_points : list of int
         Arc-length sweeps: frames just past a limit point (the load value turns back there).
+    critical_points : list of CriticalFrame
+        Arc-length sweeps: the limit and bifurcation points located on the path.
     """
 
     joint: str
@@ -49,6 +71,7 @@ class SweepResult:
     table: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     turning_points: list[int] = field(default_factory=list)
     message: str = ""
+    critical_points: list[CriticalFrame] = field(default_factory=list)
 
     @property
     def converged(self) -> bool:
@@ -62,10 +85,11 @@ class SweepResult:
         return np.gradient(self.values, self.column(column))
 
     def to_csv(self) -> str:
-        head = ",".join(["step", f"{self.joint}.{self.load_field}", "status", *self.columns])
+        head = ",".join(["step", f"{self.joint}.{self.load_field}", "status", "stable", *self.columns])
         lines = [head]
         for k, (val, fr) in enumerate(zip(self.values, self.frames, strict=True)):
-            cells = [str(k), f"{val:.12g}", fr.status] + [f"{x:.12g}" for x in self.table[k]]
+            stable = "" if fr.stability is None else str(fr.stability.stable).lower()
+            cells = [str(k), f"{val:.12g}", fr.status, stable] + [f"{x:.12g}" for x in self.table[k]]
             lines.append(",".join(cells))
         return "\n".join(lines) + "\n"
 
@@ -74,7 +98,10 @@ class SweepResult:
             "joint": self.joint, "field": self.load_field, "values": self.values.tolist(), "time": self.elapsed,
             "columns": self.columns, "table": self.table.tolist(),
             "status": [f.status for f in self.frames], "messages": [f.message for f in self.frames],
+            "stable": [None if f.stability is None else f.stability.stable for f in self.frames],
+            "negative_modes": [None if f.stability is None else f.stability.negative_modes for f in self.frames],
             "turning_points": self.turning_points, "message": self.message,
+            "critical_points": [c.to_dict() for c in self.critical_points],
         }
 
 
@@ -155,9 +182,11 @@ def plan_sweep(spec_in: Spec | dict | str, *, field: str, stop: float, steps: in
 
 def iter_sweep(plan: SweepPlan) -> Iterator[Result]:
     """Solve the frames of a planned sweep one by one, each warm-started from the
-    last converged frame."""
+    last converged frame; a frame that turns unstable after stable ones is solved
+    again cold, which follows the stable path (branch switching at bifurcations)."""
     z_prev = problem_for(plan.model, plan.state.disc).initial_guess()
     history: list[tuple[float, np.ndarray]] = []  # the last two converged frames: secant predictor
+    stable_before = True
     for val in plan.values:
         loads = plan.model.load_values.copy()
         loads[plan.slot] = val * plan.model.slots[plan.slot].scale
@@ -173,6 +202,15 @@ def iter_sweep(plan: SweepPlan) -> Iterator[Result]:
                     fr = None
         if fr is None or not fr.converged:  # no predictor yet, or it overshot: from the last frame
             fr = solve_model(plan.model, warm=SolveState(z_prev, plan.state.disc, plan.state.reasons), loads=loads)
+        if fr.converged and fr.stability is not None and not fr.stability.stable and stable_before:
+            # the warm start followed a branch that lost stability (past a bifurcation): a cold solve
+            # traces this load on the stable path from the unloaded state and switches branches
+            cold = solve_model(plan.model, loads=loads)
+            if cold.converged and cold.stability is not None and cold.stability.stable:
+                fr = cold
+                history = []  # the predictor's secant belonged to the old branch
+        if fr.converged and fr.stability is not None:
+            stable_before = fr.stability.stable
         if fr.converged:
             z_prev = fr._state.z
             history = (history + [(float(val), z_prev)])[-2:]
@@ -218,9 +256,10 @@ def sweep(spec_in: Spec | dict | str, *, field: str, stop: float, steps: int, st
     t0 = time.perf_counter()
     plan = plan_sweep(spec_in, field=field, stop=stop, steps=steps, start=start, load=load, joint=joint)
     frames: list[Result] = []
-    for i, fr in enumerate(iter_sweep(plan)):
-        frames.append(fr)
-        if progress is not None:
-            progress(i + 1, steps)
+    with small_system_threads(plan.model.n_unknowns):
+        for i, fr in enumerate(iter_sweep(plan)):
+            frames.append(fr)
+            if progress is not None:
+                progress(i + 1, steps)
     columns, table = sweep_table(plan.spec, frames)
     return SweepResult(plan.joint, field, plan.values, frames, time.perf_counter() - t0, columns, table)

@@ -50,7 +50,10 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             tqdm.write(f"{path}: FAILED: {res.message} (residual {res.residual:.2e}, "
                        f"{res.iterations} iterations)", file=sys.stderr)
             code = max(code, EXIT_FAILED)
-        elif not res.checks_ok:
+        elif res.stability is not None and not res.stability.stable:
+            tqdm.write(f"{path}: UNSTABLE equilibrium: {res.stability.negative_modes} negative mode(s), lowest "
+                       f"eigenvalue {res.stability.lowest_eigenvalue}", file=sys.stderr)
+        if res.converged and not res.checks_ok:
             bad = [c.key for c in res.checks if not c.ok]
             tqdm.write(f"{path}: checks violated: {', '.join(bad)}", file=sys.stderr)
             code = max(code, EXIT_FAILED)
@@ -79,6 +82,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                                   load=args.load, joint=args.joint)
             if res.turning_points:
                 print(f"limit points just before frames {res.turning_points}; {res.message}", file=sys.stderr)
+            for c in res.critical_points:
+                print(f"{c.kind} point at {res.joint}.{res.load_field} = {c.value:.10g} (before frame "
+                      f"{c.after_frame})", file=sys.stderr)
         else:
             res = sweep(args.spec, field=args.field, start=args.start, stop=args.to, steps=args.steps,
                         load=args.load, joint=args.joint, progress=progress)
@@ -91,6 +97,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         Path(args.output).write_text(text)
     else:
         sys.stdout.write(text)
+    unstable = [i for i, f in enumerate(res.frames) if f.stability is not None and not f.stability.stable]
+    if unstable:
+        print(f"{len(unstable)} of {len(res.frames)} frames are UNSTABLE equilibria (column 'stable'), first at "
+              f"step {unstable[0]}", file=sys.stderr)
     if not res.converged:
         bad = [i for i, f in enumerate(res.frames) if not f.converged]
         print(f"{len(bad)} of {len(res.frames)} steps failed, first at step {bad[0]}: "

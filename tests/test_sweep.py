@@ -22,7 +22,7 @@ def test_sixbar_sweep_matches_independent_solves():
         single = solve(sixbar(Fy=float(res.values[i])))
         assert dy[i] == pytest.approx(single.joint("J4").dy, abs=1e-8)
     csv = res.to_csv()
-    assert csv.splitlines()[0].startswith("step,J2.Fy,status,J1.dx")
+    assert csv.splitlines()[0].startswith("step,J2.Fy,status,stable,J1.dx")
     assert len(csv.splitlines()) == 12
 
 

@@ -20,6 +20,8 @@ const STYLE = `
 .link-def{stroke:#d62728;stroke-width:2.2;fill:none;stroke-linecap:round}
 .link-def.stale{stroke-dasharray:6 4;opacity:.45}
 .link-def.failed{stroke:#b0b0b0;stroke-dasharray:4 4}
+.link-def.unstable{stroke:#ef6c00;stroke-dasharray:10 3}
+.joint-def.unstable{fill:#ef6c00}
 .band{stroke-width:9;stroke-linecap:round;opacity:.9}
 .band.stale{opacity:.3}
 .sel{stroke:#1f77ff !important}
@@ -50,6 +52,7 @@ const STYLE = `
 .banner{font:bold 13px sans-serif}
 .banner.failed{fill:#b71c1c}
 .banner.stale{fill:#8a6d00}
+.banner.unstable{fill:#b34700}
 `;
 
 export class View {
@@ -288,7 +291,8 @@ export function renderSVG(scene) {
   if (shown) {
     const r = shown.result;
     // while a live solve is on its way the last answer is drawn solid (the status says "solving")
-    const state = shown.failed ? "failed" : shown.current || scene.busy ? "" : "stale";
+    const unstable = !shown.failed && r.stability != null && !r.stability.stable;
+    const state = (shown.failed ? "failed" : shown.current || scene.busy ? "" : "stale") + (unstable ? " unstable" : "");
     mmax = shown.failed ? 0 : maxMoment(r);
     const deformed = r.links.map((l) => scaledDeformed(l, scale, undeformedSampler(l, fine.get(l.id))));
     if (scene.band && !shown.failed && mmax > 0) {
@@ -350,6 +354,11 @@ export function renderSVG(scene) {
   let banner = null;
   if (shown && shown.failed) banner = { cls: "failed", text: `Solve failed: ${shown.result.message} — grey shape is not an equilibrium` };
   else if (shown && !shown.current && !scene.busy) banner = { cls: "stale", text: "Edited since the last solve: dashed shape is outdated" };
+  else if (shown && shown.result.stability && !shown.result.stability.stable) {
+    const st = shown.result.stability;
+    banner = { cls: "unstable", text: st.critical ? "Critical (neutral) equilibrium: a bifurcation or limit point"
+      : `Unstable equilibrium (${st.negative_modes} negative mode${st.negative_modes === 1 ? "" : "s"}): the structure would not stay here` };
+  }
   else if (!shown && errors.length) banner = { cls: "failed", text: `The spec has ${errors.length} error${errors.length > 1 ? "s" : ""}: no solution shown` };
   out.push(legend(view, mmax, units, scale, banner));
   return out.join("");

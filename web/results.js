@@ -11,7 +11,17 @@ function table(testid, head, rows) {
 
 const cell = (value, testid, cls = "num") => h("td", { class: cls, testid }, typeof value === "number" ? fmt(value) : value ?? "–");
 
-/** Status block: state, message, residual, iterations, time, error estimate. */
+/** Whether a result is a converged but unstable (or critical) equilibrium. */
+export const isUnstable = (r) => r && r.status === "converged" && r.stability != null && !r.stability.stable;
+
+function stabilityText(r) {
+  const st = r.stability;
+  if (st == null) return "–";
+  const low = st.lowest_eigenvalue == null ? "" : ` · lowest eigenvalue ${fmt(st.lowest_eigenvalue, 4)} ${unitsOf(r).force}`;
+  return `${st.stable ? "stable" : st.critical ? "critical" : `UNSTABLE, ${st.negative_modes} negative mode(s)`}${low}`;
+}
+
+/** Status block: state, message, residual, iterations, time, error estimate, stability. */
 export function renderStatus(container, store, { busy, liveState, sweepFrame }) {
   const shown = store.shownResult();
   const errors = store.answer.kind === "errors" ? store.answer.errors : [];
@@ -20,7 +30,11 @@ export function renderStatus(container, store, { busy, liveState, sweepFrame }) 
   else if (store.answer.kind === "none") [state, text] = ["idle", "not solved yet — press Solve (S)"];
   else if (errors.length) [state, text] = ["error", `spec has ${errors.length} error${errors.length > 1 ? "s" : ""}`];
   else if (shown.failed) [state, text] = ["failed", "FAILED"];
-  else [state, text] = ["converged", "converged"];
+  else if (isUnstable(shown.result)) {
+    const st = shown.result.stability;
+    [state, text] = ["unstable", st.critical ? "converged · CRITICAL (neutral) equilibrium"
+      : `converged · UNSTABLE equilibrium (${st.negative_modes} negative mode${st.negative_modes === 1 ? "" : "s"})`];
+  } else [state, text] = ["converged", "converged"];
   if (!busy && store.answer.kind !== "none" && !store.answerIsCurrent()) {
     text += " · outdated (edited since; solve again)";
     state += " outdated";
@@ -36,7 +50,8 @@ export function renderStatus(container, store, { busy, liveState, sweepFrame }) 
       h("dt", {}, "load steps"), h("dd", {}, String(r.load_steps)),
       h("dt", {}, "time"), h("dd", { testid: "status-time" }, `${fmt(r.time * 1e3, 3)} ms`),
       h("dt", {}, "error est."), h("dd", { testid: "status-error" }, r.error_estimate == null ? "–" : `${fmt(r.error_estimate, 2)} (tol ${fmt(r.tol, 2)})`),
-      h("dt", {}, "method"), h("dd", {}, `${r.method}, ${r.analysis}`)));
+      h("dt", {}, "method"), h("dd", {}, `${r.method}, ${r.analysis}`),
+      h("dt", {}, "stability"), h("dd", { testid: "status-stability" }, stabilityText(r))));
     for (const w of r.warnings || []) rows.push(h("div", { class: "warning" }, `⚠ ${w}`));
   }
   for (const e of errors) rows.push(h("div", { class: "field-error", testid: "status-error-item" }, `${e.field || "spec"}: ${e.message}`));

@@ -134,7 +134,8 @@ export class SweepPanel {
   series() {
     const get = (fr, name) => (name === "value" ? fr.value : fr.cols[name]);
     const pts = this.frames.filter(Boolean).filter((fr) => fr.result.status === "converged")
-      .map((fr) => [get(fr, this.axes.x), get(fr, this.axes.y)]).filter(([x, y]) => Number.isFinite(x) && Number.isFinite(y));
+      .map((fr) => [get(fr, this.axes.x), get(fr, this.axes.y), fr.result.stability != null && !fr.result.stability.stable])
+      .filter(([x, y]) => Number.isFinite(x) && Number.isFinite(y));
     return pts;
   }
 
@@ -163,7 +164,11 @@ export class SweepPanel {
       for (const t of ticks(x0, x1)) out.push(`<line x1="${sx(t)}" x2="${sx(t)}" y1="${m.t}" y2="${hgt - m.b}" stroke="#eee"/><text x="${sx(t)}" y="${hgt - m.b + 13}" font-size="10" text-anchor="middle">${fmt(t, 3)}</text>`);
       for (const t of ticks(y0, y1)) out.push(`<line x1="${m.l}" x2="${w - m.r}" y1="${sy(t)}" y2="${sy(t)}" stroke="#eee"/><text x="${m.l - 4}" y="${sy(t) + 3}" font-size="10" text-anchor="end">${fmt(t, 3)}</text>`);
       out.push(`<polyline fill="none" stroke="#d62728" stroke-width="1.8" data-testid="sweep-curve" points="${pts.map((p) => `${sx(p[0]).toFixed(1)},${sy(p[1]).toFixed(1)}`).join(" ")}"/>`);
-      for (const p of pts) out.push(`<circle cx="${sx(p[0]).toFixed(1)}" cy="${sy(p[1]).toFixed(1)}" r="1.8" fill="#d62728"/>`);
+      for (const p of pts) {
+        // unstable equilibria: hollow orange markers (the curve's unstable parts)
+        const attrs = p[2] ? `r="2.6" fill="#fff" stroke="#ef6c00" stroke-width="1.4" data-unstable="1"` : `r="1.8" fill="#d62728"`;
+        out.push(`<circle cx="${sx(p[0]).toFixed(1)}" cy="${sy(p[1]).toFixed(1)}" ${attrs}/>`);
+      }
       const cur = this.shown !== null && this.frames[this.shown];
       if (cur) {
         const x = this.axes.x === "value" ? cur.value : cur.cols[this.axes.x], y = this.axes.y === "value" ? cur.value : cur.cols[this.axes.y];

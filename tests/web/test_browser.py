@@ -384,3 +384,35 @@ def test_3d_tab_shows_the_scene(browser):
             raise
         finally:
             context.close()
+
+
+def test_unstable_equilibrium_is_marked(page, tmp_path):
+    # a straight column at 1.5 times its Euler load with the stable path off: the solver keeps the straight
+    # equilibrium, and the editor says plainly that it is unstable; with the stable path on it buckles
+    P = 1.5 * 3.141592653589793**2 / 4
+    spec = {"name": "column above the Euler load",
+            "joints": [{"id": "J1", "x": 0.0, "y": 0.0, "ground": "fixed"}, {"id": "J2", "x": 1.0, "y": 0.0}],
+            "links": [{"id": "L1", "start": "J1", "end": "J2", "EI": 1.0}],
+            "loads": [{"joint": "J2", "Fx": -P}], "solver": {"stable_path": False}}
+    path = tmp_path / "column.json"
+    path.write_text(json.dumps(spec))
+    wait_current(page)
+    page.set_input_files(tid("file-input"), str(path))
+    page.wait_for_function("window.cmech.spec().name === 'column above the Euler load'", timeout=TIMEOUT)
+    page.click(tid("solve"))
+    wait_current(page)
+    assert "UNSTABLE" in page.text_content(tid("status"))
+    assert "unstable" in page.get_attribute("[data-testid='deformed-L1']", "class")
+    assert "Unstable equilibrium" in page.text_content(tid("canvas-banner"))
+    assert "1 negative mode" in page.text_content(tid("status-stability"))
+    path.write_text(json.dumps(spec | {"name": "column, stable path", "solver": {}}))
+    page.set_input_files(tid("file-input"), str(path))
+    page.wait_for_function("window.cmech.spec().name === 'column, stable path'", timeout=TIMEOUT)
+    page.click(tid("solve"))
+    wait_current(page)
+    status = page.text_content(tid("status"))
+    assert status.startswith("converged") and "UNSTABLE" not in status
+    assert page.text_content(tid("status-stability")).startswith("stable")
+    assert "bifurcation" in page.text_content(tid("status-message"))
+    res = page.evaluate("window.cmech.result()")
+    assert res["stability"]["stable"] is True and abs(res["joints"][1]["dy"]) > 0.1

@@ -1,0 +1,382 @@
+"""Stability of a static equilibrium: the reduced Hessian of the potential energy.
+
+At an equilibrium of the GCM, each link's end force ``(h, v)`` is the Lagrange
+multiplier of its closure ``r(1) - r(0) = L int t(theta) du`` (``t = (cos, sin)``;
+``dM/ds = h sin theta - v cos theta`` is the stationarity condition), and every
+other constraint of the tables (positions, compatibility, angles, sliders,
+prescribed motions: the *kinematic* rows) is linear in the link end quantities.
+Dead loads do no second-order work.  So the second variation of the Lagrangian
+is, per link::
+
+    elastica / Timoshenko:  int_0^L EI dpsi'^2 + kGA dgamma^2 + g (dpsi + dgamma)^2 ds,
+                            g = h cos theta + v sin theta,  theta = psi + gamma
+    rigid body:             (h c_x + v c_y) dphi^2            (c the chord vector)
+
+on the tangent space ``C q = 0`` of the linearized constraints
+(closure: ``dr(1) - dr(0) = L int n(theta) (dpsi + dgamma) du``, ``n = (-sin, cos)``;
+the kinematic rows in ``dpsi(0), dpsi(1), dr(0), dr(1)``; prescribed values held).
+The equilibrium is stable when this quadratic form is positive definite; the
+number of its negative eigenvalues is the Morse index.
+
+Discretization: ``dpsi`` by quadratic Lagrange elements along ``u`` (three Gauss
+points per element, ``dgamma`` at the Gauss points), ``psi`` at the Gauss points by
+cubic Hermite interpolation between step nodes of the solution (``dpsi/du = eta' + L m / EI``), on a
+grid of at least :data:`SAMPLES_PER_LINK` nodes per link (the link fields' grid, so the problem is shared).
+With ``Z`` an orthonormal basis of ``ker C`` the reduced matrices are
+``A = Z^T H Z`` and ``B = Z^T Mass Z`` (``Mass`` the ``int dpsi^2 ds`` metric; the
+count of negative eigenvalues does not depend on the metric, Sylvester), and the
+reported ``lowest`` eigenvalue solves ``A x = mu B x``: in force units, it is
+``min d^2 Pi / int dpsi^2 ds`` (a straight cantilever column under an axial load
+``P`` has ``mu_1 = pi^2 EI / (4 L^2) - P``).  Conforming elements give upper bounds of
+the eigenvalues (Rayleigh-Ritz), with a relative error of about ``(pi / n_e)^4 / 720``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numba import njit
+
+from ._kernel import _shear
+from ._model import N_E, Model
+from ._shooting import Problem, problem_for
+
+__all__ = ["StabilityInfo", "assess_stability", "KINEMATIC_KINDS", "NEGATIVE_RTOL", "DENSE_STABILITY_VARIABLES"]
+
+KINEMATIC_KINDS = frozenset({"position", "displacement", "compatibility", "angle", "rotation"})
+NEGATIVE_RTOL = 1e-7   # eigenvalues below -NEGATIVE_RTOL * stiffness scale count as negative,
+CRITICAL_RTOL = 1e-7   # ... within +-CRITICAL_RTOL * scale as a critical (neutral) equilibrium
+MIN_ELEMENTS, MAX_ELEMENTS = 8, 48  # quadratic elements per compliant link
+TURN_PER_ELEMENT = 0.25  # rad of turning of the solution per element (at most)
+WAVES_PER_ELEMENT = 0.2  # L sqrt(|force| / EI) per element (at most)
+DENSE_STABILITY_VARIABLES = 600  # the dense null space and eigenproblem up to this size; condensed beyond
+SAMPLES_PER_LINK = 33  # step nodes per link (at least) for psi: the link fields' grid (solver._output.MIN_SAMPLES)
+_GAUSS_X = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
+_GAUSS_W = np.array([5.0, 8.0, 5.0]) / 9.0
+_END_SLOT = {0: "s0", 2: "x0", 3: "y0", 4: "s1", 6: "x1", 7: "y1"}  # E columns the kinematic rows may use
+
+
+@dataclass(frozen=True)
+class StabilityInfo:
+    """The stability of one equilibrium (scaled units).
+
+    Attributes
+    ----------
+    negative_modes : int
+        Negative eigenvalues of the reduced Hessian (0: stable, unless ``critical``).
+    lowest : float
+        Lowest eigenvalue ``mu`` of ``A x = mu B x`` (scaled force; ``inf`` when nothing can move).
+    critical : bool
+        ``|lowest|`` within :data:`CRITICAL_RTOL` of the stiffness scale (a neutral equilibrium).
+    scale : float
+        The stiffness scale ``max EI / L^2`` of the compliant links (scaled).
+    variables : int
+        Size of the discretized problem.
+    """
+
+    negative_modes: int
+    lowest: float
+    critical: bool
+    scale: float
+    variables: int
+
+    @property
+    def stable(self) -> bool:
+        return self.negative_modes == 0 and not self.critical
+
+
+@njit(cache=True, nogil=True)
+def _shear_angles(h: float, v: float, psi: np.ndarray, s: float) -> np.ndarray:  # pragma: no cover - compiled
+    """Shear angle gamma at every ``psi`` (the kernel's solve of ``v cos th - h sin th = s gamma``)."""
+    out = np.empty(psi.shape[0])
+    for i in range(psi.shape[0]):
+        out[i] = _shear(h, v, psi[i], s)[0]
+    return out
+
+
+def _hermite(u: np.ndarray, f: np.ndarray, df: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Cubic Hermite interpolation of nodal values ``f`` and slopes ``df`` at ``u`` (increasing) to ``x``."""
+    i = np.clip(np.searchsorted(u, x, side="right") - 1, 0, u.size - 2)
+    du = u[i + 1] - u[i]
+    t = (x - u[i]) / du
+    t2, t3 = t * t, t * t * t
+    return ((2 * t3 - 3 * t2 + 1) * f[i] + (t3 - 2 * t2 + t) * du * df[i] + (-2 * t3 + 3 * t2) * f[i + 1]
+            + (t3 - t2) * du * df[i + 1])
+
+
+@functools.cache
+def _quadratic_rule(ne: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Gauss points ``u`` (3 ne,), weights (3 ne,), shape values ``N`` and ``dN/du`` (3 ne, 2 ne + 1)
+    (cached: read-only arrays)."""
+    xi = _GAUSS_X
+    vals = np.stack([xi * (xi - 1) / 2, 1 - xi * xi, xi * (xi + 1) / 2], axis=1)  # (3 gauss, 3 nodes)
+    ders = np.stack([xi - 0.5, -2 * xi, xi + 0.5], axis=1) * (2.0 * ne)          # d/du = d/dxi * 2 ne
+    ng, nn = 3 * ne, 2 * ne + 1
+    N = np.zeros((ng, nn))
+    D = np.zeros((ng, nn))
+    for e in range(ne):
+        N[3 * e: 3 * e + 3, 2 * e: 2 * e + 3] = vals
+        D[3 * e: 3 * e + 3, 2 * e: 2 * e + 3] = ders
+    u = ((np.arange(ne)[:, None] + (xi[None, :] + 1) / 2) / ne).ravel()
+    w = np.tile(_GAUSS_W / (2.0 * ne), ne)
+    for a in (u, w, N, D):
+        a.flags.writeable = False
+    return u, w, N, D
+
+
+def _kinematic_rows(model: Model) -> list[list[tuple[float, int, str]]]:
+    """The linear kinematic rows of the tables as ``[(coef, link, slot)]`` (cached per model)."""
+    rows = model.static.get("kinematic")
+    if rows is None:
+        rows = []
+        for row in model.rows:
+            if row.kind not in KINEMATIC_KINDS:
+                continue
+            terms = []
+            for coef, q in row.terms:
+                slot = _END_SLOT.get(q % N_E)
+                if slot is None or row.xterms:
+                    raise RuntimeError(f"kinematic row {row.label!r} involves forces; stability cannot use it")
+                terms.append((coef, q // N_E, slot))
+            rows.append(terms)
+        model.static["kinematic"] = rows
+    return rows
+
+
+def _elements(ell: float, ei_min: float, h: float, v: float, psi: np.ndarray) -> int:
+    waves = ell * math.sqrt(math.hypot(h, v) / ei_min) if ei_min > 0 else 0.0
+    turn = float(np.sum(np.abs(np.diff(psi)))) if psi.size > 1 else 0.0
+    want = max(MIN_ELEMENTS, math.ceil(turn / TURN_PER_ELEMENT), math.ceil(waves / WAVES_PER_ELEMENT))
+    return int(min(MAX_ELEMENTS, want))
+
+
+def assess_stability(model: Model, prob: Problem, z: np.ndarray) -> StabilityInfo | None:
+    """Stability of the equilibrium ``z`` (n,) of ``prob`` (forward statics; None for inverse analyses).
+
+    Up to :data:`DENSE_STABILITY_VARIABLES` discretized variables the reduced Hessian is formed
+    densely (:func:`_dense`, with the lowest eigenvalue); larger problems count the negative modes
+    by condensation (:func:`_condensed`, about 5 rows per link, no lowest eigenvalue).
+
+    Returns
+    -------
+    StabilityInfo or None
+    """
+    if model.inverse:
+        return None
+    disc = prob.disc
+    need = tuple(max(disc.steps[i], math.ceil(SAMPLES_PER_LINK / disc.segments[i])) for i in range(len(model.links)))
+    smp = (prob if need == disc.steps else problem_for(model, disc.with_steps(need))).samples(z)
+    E = prob.end_quantities(z, prob.end_states(z))
+    blocks = []  # per link: (H, Mass, closure rows (2, size), end variable offsets)
+    scale = 0.0
+    for ln in model.links:
+        i = ln.index
+        h, v = float(E[i, 8]), float(E[i, 9])
+        if ln.rigid:
+            cx, cy = float(E[i, 6] - E[i, 2]), float(E[i, 7] - E[i, 3])
+            H = np.zeros((5, 5))
+            H[0, 0] = h * cx + v * cy
+            Mass = np.zeros((5, 5))
+            Mass[0, 0] = ln.ell
+            Cl = np.zeros((2, 5))
+            Cl[0, [0, 1, 3]] = (cy, -1.0, 1.0)
+            Cl[1, [0, 2, 4]] = (-cx, -1.0, 1.0)
+            blocks.append((H, Mass, Cl, {"s0": 0, "s1": 0, "x0": 1, "y0": 2, "x1": 3, "y1": 4}))
+            continue
+        sl = slice(smp.offsets[i], smp.offsets[i + 1])
+        un, psin, mn = smp.u[sl], smp.sigma[sl], smp.m[sl]
+        irat_n = ln.irat(un)
+        dpsin = ln.geom.deta(un) + (ln.ell / ln.ei) * irat_n * mn
+        ei_min = ln.ei / float(np.max(irat_n))
+        scale = max(scale, ln.ei / ln.ell**2)
+        ne = _elements(ln.ell, ei_min, h, v, psin)
+        ug, wg, N, D = _quadratic_rule(ne)
+        psi = _hermite(un, psin, dpsin, ug)
+        s = float(prob.disc.shear[i])
+        gam = _shear_angles(h, v, psi, s) if s > 0.0 else np.zeros_like(psi)
+        th = psi + gam
+        g = h * np.cos(th) + v * np.sin(th)
+        ei = ln.ei / ln.irat(ug)
+        wl = wg * ln.ell
+        nn, ng = N.shape[1], N.shape[0]
+        nshear = ng if s > 0.0 else 0
+        size = nn + nshear + 4
+        H = np.zeros((size, size))
+        Mass = np.zeros((size, size))
+        H[:nn, :nn] = D.T @ ((wg * ei / ln.ell)[:, None] * D) + N.T @ ((wl * g)[:, None] * N)
+        Mass[:nn, :nn] = N.T @ (wl[:, None] * N)
+        Cl = np.zeros((2, size))
+        Cl[0, :nn] = (wl * np.sin(th)) @ N
+        Cl[1, :nn] = -(wl * np.cos(th)) @ N
+        if nshear:
+            gs = slice(nn, nn + ng)
+            H[gs, gs] = np.diag(wl * (s + g))
+            H[:nn, gs] = N.T * (wl * g)[None, :]
+            H[gs, :nn] = H[:nn, gs].T
+            Mass[gs, gs] = np.diag(wl)
+            Cl[0, gs] = wl * np.sin(th)
+            Cl[1, gs] = -wl * np.cos(th)
+        p = nn + nshear
+        Cl[0, [p, p + 2]] = (-1.0, 1.0)
+        Cl[1, [p + 1, p + 3]] = (-1.0, 1.0)
+        blocks.append((H, Mass, Cl, {"s0": 0, "s1": nn - 1, "x0": p, "y0": p + 1, "x1": p + 2, "y1": p + 3}))
+    if scale == 0.0:
+        scale = 1.0
+    nq = sum(b[0].shape[0] for b in blocks)
+    kin = _kinematic_rows(model)
+    if nq <= DENSE_STABILITY_VARIABLES:
+        return _dense(blocks, kin, scale)
+    return _condensed(blocks, kin, scale)
+
+
+def _dense(blocks: list, kin: list, scale: float) -> StabilityInfo:
+    """The whole reduced Hessian, densely: null space by pivoted QR, generalized eigenvalues."""
+    offs = np.concatenate([[0], np.cumsum([b[0].shape[0] for b in blocks])]).astype(int)
+    nq = int(offs[-1])
+    H = np.zeros((nq, nq))
+    Mass = np.zeros((nq, nq))
+    C = np.zeros((2 * len(blocks) + len(kin), nq))
+    for k, (Hk, Mk, Ck, _) in enumerate(blocks):
+        sl = slice(offs[k], offs[k + 1])
+        H[sl, sl] = Hk
+        Mass[sl, sl] = Mk
+        C[2 * k: 2 * k + 2, sl] = Ck
+    r0 = 2 * len(blocks)
+    for r, terms in enumerate(kin):
+        for coef, link, slot in terms:
+            C[r0 + r, offs[link] + blocks[link][3][slot]] += coef
+    # orthonormal basis of ker C: the trailing columns of Q in C^T P = Q R (rank from R's diagonal)
+    Q, R, _ = scipy.linalg.qr(C.T, mode="full", pivoting=True, check_finite=False)
+    d = np.abs(np.diag(R))
+    rank = int(np.count_nonzero(d > 1e-11 * (d[0] if d.size else 0.0)))
+    Z = Q[:, rank:]
+    if Z.shape[1] == 0:
+        return StabilityInfo(0, math.inf, False, scale, nq)
+    A = Z.T @ H @ Z
+    B = Z.T @ Mass @ Z
+    A = 0.5 * (A + A.T)
+    B = 0.5 * (B + B.T) + 1e-12 * np.trace(B) / B.shape[0] * np.eye(B.shape[0])
+    try:
+        mu = scipy.linalg.eigh(A, B, eigvals_only=True, check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):
+        mu = np.linalg.eigvalsh(A)
+    lowest = float(mu[0])
+    neg = int(np.count_nonzero(mu < -NEGATIVE_RTOL * scale))
+    critical = neg == 0 and abs(lowest) <= CRITICAL_RTOL * scale
+    return StabilityInfo(neg, lowest, critical, scale, nq)
+
+
+def _kinematic_basis(kin: list, index: dict[tuple[int, str], int], nb: int) -> tuple[np.ndarray, int]:
+    """A basis ``T`` (nb, nfree) of the link end variables that satisfy the kinematic rows, by
+    elimination: every row solves for one of its variables (the largest coefficient) in terms of the
+    others; rows of one or two terms (positions, compatibility, angles, sliders) keep ``T`` sparse."""
+    expr: dict[int, dict[int, float]] = {}  # eliminated variable -> {free variable: coefficient}
+    users: dict[int, set[int]] = {}          # free variable -> eliminated variables whose expression uses it
+    for terms in kin:
+        row: dict[int, float] = {}
+        for coef, link, slot in terms:
+            var = index[(link, slot)]
+            for v, c in (expr[var].items() if var in expr else ((var, 1.0),)):
+                row[v] = row.get(v, 0.0) + coef * c
+        big = max((abs(c) for c in row.values()), default=0.0)
+        row = {v: c for v, c in row.items() if abs(c) > 1e-14 * big}
+        if not row:
+            continue  # a dependent row (the tables' structural check makes this rare)
+        p = max(row, key=lambda v: abs(row[v]))
+        cp = row.pop(p)
+        sub = {v: -c / cp for v, c in row.items()}
+        for e in users.pop(p, set()):
+            ce = expr[e].pop(p)
+            for v, c in sub.items():
+                expr[e][v] = expr[e].get(v, 0.0) + ce * c
+                users.setdefault(v, set()).add(e)
+        expr[p] = sub
+        for v in sub:
+            users.setdefault(v, set()).add(p)
+    free = [v for v in range(nb) if v not in expr]
+    col = {v: k for k, v in enumerate(free)}
+    T = np.zeros((nb, len(free)))
+    for v in free:
+        T[v, col[v]] = 1.0
+    for e, sub in expr.items():
+        for v, c in sub.items():
+            T[e, col[v]] += c
+    return T, len(free)
+
+
+def _inertia(S: np.ndarray, tol: float) -> tuple[int, int]:
+    """Negative and (near) zero eigenvalue counts of a symmetric ``S`` by its Bunch-Kaufman factorization
+    (Sylvester: the inertia of the block-diagonal ``D``)."""
+    if S.shape[0] == 0:
+        return 0, 0
+    _, D, _ = scipy.linalg.ldl(S, check_finite=False)
+    neg = zero = 0
+    k = 0
+    n = D.shape[0]
+    while k < n:
+        if k + 1 < n and D[k + 1, k] != 0.0:
+            ev = np.linalg.eigvalsh(D[k:k + 2, k:k + 2])
+            k += 2
+        else:
+            ev = np.array([D[k, k]])
+            k += 1
+        neg += int(np.count_nonzero(ev < -tol))
+        zero += int(np.count_nonzero(np.abs(ev) <= tol))
+    return neg, zero
+
+
+def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo:
+    """The inertia of large problems without the dense null space.
+
+    Per link, the interior variables (the inner nodes' ``dpsi`` and ``dgamma``) are condensed onto the
+    end variables and the link's two closure multipliers, and the kinematic rows are eliminated by
+    substitution (:func:`_kinematic_basis`).  With ``K`` the KKT matrix of the remaining closure
+    constraints, Haynsworth's additivity ``In(K) = sum_l In(H_II,l) + In(K / H_II)`` and Gould's
+    ``In(K) = In(Z^T H Z) + (m, m, 0)`` (m = 2 per link, independent) give the negative modes; the
+    Schur complement ``K / H_II`` has about 5 rows per link.  The lowest eigenvalue (a metric on the
+    interior variables) is not computed here (``nan``)."""
+    index: dict[tuple[int, str], int] = {}
+    bvars: list[list[int]] = []  # per link: local indices of its end variables
+    for k, b in enumerate(blocks):
+        local = sorted(set(b[3].values()))
+        bvars.append(local)
+        for slot, li in b[3].items():
+            index[(k, slot)] = sum(len(x) for x in bvars[:-1]) + local.index(li)
+    nb = sum(len(x) for x in bvars)
+    T, nfree = _kinematic_basis(kin, index, nb)
+    nl = len(blocks)
+    G = np.zeros((nfree + 2 * nl, nfree + 2 * nl))
+    neg_interior = 0
+    off = 0
+    tol = 1e-12 * scale
+    for k, (Hk, _, Ck, _) in enumerate(blocks):
+        Bi = np.array(bvars[k], dtype=int)
+        interior = np.setdiff1d(np.arange(Hk.shape[0]), Bi)
+        nbk = Bi.size
+        S = np.zeros((nbk + 2, nbk + 2))
+        S[:nbk, :nbk] = Hk[np.ix_(Bi, Bi)]
+        S[:nbk, nbk:] = Ck[:, Bi].T
+        S[nbk:, :nbk] = Ck[:, Bi]
+        if interior.size:
+            HII = Hk[np.ix_(interior, interior)]
+            ev, vec = np.linalg.eigh(HII)
+            if np.min(np.abs(ev)) <= 1e-10 * max(float(np.max(np.abs(ev))), scale):
+                return StabilityInfo(0, math.nan, True, scale, int(sum(b[0].shape[0] for b in blocks)))
+            neg_interior += int(np.count_nonzero(ev < 0.0))
+            R = np.concatenate([Hk[np.ix_(interior, Bi)], Ck[:, interior].T], axis=1)
+            X = vec @ ((vec.T @ R) / ev[:, None])
+            S -= R.T @ X
+        Tk = T[off: off + nbk]
+        off += nbk
+        mu = slice(nfree + 2 * k, nfree + 2 * k + 2)
+        G[:nfree, :nfree] += Tk.T @ S[:nbk, :nbk] @ Tk
+        G[:nfree, mu] += Tk.T @ S[:nbk, nbk:]
+        G[mu, :nfree] += S[nbk:, :nbk] @ Tk
+        G[mu, mu] += S[nbk:, nbk:]
+    neg_g, zero = _inertia(0.5 * (G + G.T), tol)
+    neg = neg_interior + neg_g - 2 * nl
+    return StabilityInfo(max(neg, 0), math.nan, zero > 0 and neg <= 0, scale, int(sum(b[0].shape[0] for b in blocks)))
