@@ -28,7 +28,11 @@ count of negative eigenvalues does not depend on the metric, Sylvester), and the
 reported ``lowest`` eigenvalue solves ``A x = mu B x``: in force units, it is
 ``min d^2 Pi / int dpsi^2 ds`` (a straight cantilever column under an axial load
 ``P`` has ``mu_1 = pi^2 EI / (4 L^2) - P``).  Conforming elements give upper bounds of
-the eigenvalues (Rayleigh-Ritz), with a relative error of about ``(pi / n_e)^4 / 720``.
+the eigenvalues (Rayleigh-Ritz, up to the interpolation of ``psi``); the relative error is
+about 1e-4 at the minimum of 8 elements per link (the unloaded bistable arch: 85.2825 against a
+converged 85.2707, ``tests/test_stability_fe.py`` and its independent FE), less for straight
+columns (4e-6).  Counts are exact away from critical points; right after a crossing an
+eigenvalue within that error of zero may be counted on either side.
 """
 
 from __future__ import annotations

@@ -109,3 +109,42 @@ def test_inverted_pendulum_flexure(factor, negative):
     info = assess_stability(model, problem_for(model, res._state.disc), res._state.z)
     assert info.negative_modes == negative
     assert res.joint("T").x == pytest.approx(0.0, abs=1e-12)  # the straight (upright) equilibrium
+
+
+@pytest.mark.parametrize("ends, factor", [("clamped-free", 0.5), ("clamped-free", 3.0), ("clamped-free", 10.0),
+                                          ("pinned-pinned", 1.2), ("pinned-pinned", 4.5)])
+def test_condensed_count_matches_the_closed_form(monkeypatch, ends, factor):
+    # large models count negative modes by condensation (Haynsworth + Gould); force it on small ones
+    import solver._stability as stability
+
+    monkeypatch.setattr(stability, "DENSE_STABILITY_VARIABLES", 0)
+    P = factor * (P_CANTILEVER if ends == "clamped-free" else P_PINNED)
+    spec = column(P, ends, stability=False)
+    res = solve(spec)
+    model, _ = cached_model(spec)
+    info = assess_stability(model, problem_for(model, res._state.disc), res._state.z)
+    assert info.negative_modes == closed_form(P, ends)[1]
+    assert math.isnan(info.lowest)
+
+
+def test_condensed_and_dense_agree_on_a_chain_and_a_ladder(monkeypatch):
+    from specs import ladder_spec
+
+    import solver._stability as stability
+
+    chain_n = 12
+    chain = {"joints": [{"id": "J0", "x": 0.0, "y": 0.0, "ground": "fixed"}]
+             + [{"id": f"J{i}", "x": i / chain_n, "y": 0.0} for i in range(1, chain_n + 1)],
+             "links": [{"id": f"L{i}", "start": f"J{i}", "end": f"J{i + 1}", "EI": 1.0} for i in range(chain_n)],
+             "loads": [], "solver": {"stability": False}}
+    for f in (0.5, 1.5, 12.0):
+        for spec in (chain | {"loads": [{"joint": f"J{chain_n}", "Fx": -P_CANTILEVER * f}]},
+                     ladder_spec(4, Fy=-0.01 * f, stability=False)):
+            res = solve(spec)
+            model, _ = cached_model(spec)
+            prob = problem_for(model, res._state.disc)
+            dense = assess_stability(model, prob, res._state.z)
+            monkeypatch.setattr(stability, "DENSE_STABILITY_VARIABLES", 0)
+            condensed = assess_stability(model, prob, res._state.z)
+            monkeypatch.setattr(stability, "DENSE_STABILITY_VARIABLES", 10**9)
+            assert condensed.negative_modes == dense.negative_modes, (f, spec["links"][0]["id"])
