@@ -278,7 +278,11 @@ def _spring_scene() -> Scene:
 
 
 def timoshenko_spec(k: float = TIMO["k"], **solver) -> dict:
-    return _section_spec(TIMO["hL"], TIMO["EG"], k, **{"model": "timoshenko", **solver})
+    # the axis as stiff as the OpenSees peer's (peers.OPENSEES_EA EI / L^2): shear alone is compared
+    spec = _section_spec(TIMO["hL"], TIMO["EG"], k, **{"model": "timoshenko", **solver})
+    sec = spec["links"][0]["section"]
+    spec["links"][0]["EA"] = peers.OPENSEES_EA * sec["E"] * sec["b"] * sec["h"] ** 3 / 12.0
+    return spec
 
 
 def _timoshenko_scene() -> Scene:

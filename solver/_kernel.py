@@ -16,7 +16,16 @@ thesis, with the moment as state so that tapered links need no ``I'``)::
     forward:  psi' = eta' + (L/EI(u)) m          inverse:  eta' = psi' - (L/EI(u)) m
               m'   = L (h sin th - v cos th)               m'   = L (h sin th - v cos th)
               x'   = L cos th,  y' = L sin th              x'   = L cos eta, y' = L sin eta
-    th = psi + gamma, gamma from  v cos th - h sin th = kappa G A gamma  (0 without shear)
+    th = psi + gamma, gamma from  v cos th - h sin th = kappa G A gamma  (0 without shear;
+                                                       the thesis' Eq. 5.1d, model "thesis-shear")
+
+Simo-Reissner (models "extensible" and "reissner"; forward), with compliances
+``ca = 1/EA`` and ``cg = 1/(kappa G A)`` (either may be 0)::
+
+    psi' = eta' + (L/EI(u)) m
+    N = h cos psi + v sin psi,   V = v cos psi - h sin psi     (section frame)
+    x' = L ((1 + ca N) cos psi - cg V sin psi),   y' = L ((1 + ca N) sin psi + cg V cos psi)
+    m' = h y' - v x'
 
 Integrator coefficients are data (Butcher tableaux in :data:`INTEGRATORS`).
 """
@@ -143,6 +152,10 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
     flex = par[k, 1]
     shear = par[k, 2]
     inverse = int(par[k, 3]) == MODE_INVERSE
+    wide = par.shape[1] > 6  # (callers of the five-column layout run the elastica)
+    ca = par[k, 5] if wide else 0.0  # axial compliance 1 / EA (scaled; 0: inextensible)
+    cg = par[k, 6] if wide else 0.0  # shear compliance 1 / (kappa G A) of the Reissner model (0: none)
+    reissner = (ca > 0.0 or cg > 0.0) and not inverse
     n = nsteps[k]
     step = par[k, 4] / n
     for i in range(ns):
@@ -167,23 +180,39 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
                 m += hA[st, q] * kq[q, 1]
             a0 = aux[k, j, st, 0]
             kk = flex * aux[k, j, st, 1]
-            base = aux[k, j, st, 2] if inverse else p
-            if shear > 0.0:
-                g, t_psi, t_h, t_v = _shear(hh, vv, base, shear)
-            else:
-                g, t_psi, t_h, t_v = 0.0, 1.0, 0.0, 0.0
-            th = base + g
-            c = math.cos(th)
-            sn = math.sin(th)
-            kq[st, 1] = ell * (hh * sn - vv * c)
-            if inverse:
-                kq[st, 0] = a0 - kk * m
-                kq[st, 2] = ell * math.cos(p)
-                kq[st, 3] = ell * math.sin(p)
-            else:
+            if reissner:
+                # Simo-Reissner: N, V in the section frame, strains N / EA and V / GA stretch and shear
+                # the centre line: r' = L ((1 + ca N) t(psi) + cg V n(psi)), m' = h y' - v x'
+                c = math.cos(p)
+                sn = math.sin(p)
+                nn = hh * c + vv * sn
+                vq = vv * c - hh * sn
+                e = 1.0 + ca * nn
+                gq = cg * vq
+                xp = ell * (e * c - gq * sn)
+                yp = ell * (e * sn + gq * c)
                 kq[st, 0] = a0 + kk * m
-                kq[st, 2] = ell * c
-                kq[st, 3] = ell * sn
+                kq[st, 1] = hh * yp - vv * xp
+                kq[st, 2] = xp
+                kq[st, 3] = yp
+            else:
+                base = aux[k, j, st, 2] if inverse else p
+                if shear > 0.0:
+                    g, t_psi, t_h, t_v = _shear(hh, vv, base, shear)
+                else:
+                    g, t_psi, t_h, t_v = 0.0, 1.0, 0.0, 0.0
+                th = base + g
+                c = math.cos(th)
+                sn = math.sin(th)
+                kq[st, 1] = ell * (hh * sn - vv * c)
+                if inverse:
+                    kq[st, 0] = a0 - kk * m
+                    kq[st, 2] = ell * math.cos(p)
+                    kq[st, 3] = ell * math.sin(p)
+                else:
+                    kq[st, 0] = a0 + kk * m
+                    kq[st, 2] = ell * c
+                    kq[st, 3] = ell * sn
             if sens:
                 for q4 in range(4):
                     a_ = S[0, q4]
@@ -193,20 +222,33 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
                         b_ += hA[st, q] * ks[q, 1, q4]
                     ss0[q4] = a_
                     ss1[q4] = b_
-                dm = ell * (hh * c + vv * sn)  # d m' / d th
-                if inverse:
-                    j10, j20, j30, k01 = 0.0, -ell * math.sin(p), ell * math.cos(p), -kk
-                    j2h = j2v = j3h = j3v = 0.0
+                if reissner:
+                    j20 = ell * (ca * vq * c - e * sn + cg * nn * sn - gq * c)  # d x' / d psi
+                    j30 = ell * (ca * vq * sn + e * c - cg * nn * c - gq * sn)  # d y' / d psi
+                    j2h = ell * (ca * c * c + cg * sn * sn)
+                    j3h = ell * (ca - cg) * c * sn
+                    j2v = j3h
+                    j3v = ell * (ca * sn * sn + cg * c * c)
+                    j10, k01 = hh * j30 - vv * j20, kk
+                    m_h = yp + hh * j3h - vv * j2h
+                    m_v = -xp + hh * j3v - vv * j2v
                 else:
-                    j10, j20, j30, k01 = dm * t_psi, -ell * sn * t_psi, ell * c * t_psi, kk
-                    j2h, j2v, j3h, j3v = -ell * sn * t_h, -ell * sn * t_v, ell * c * t_h, ell * c * t_v
+                    dm = ell * (hh * c + vv * sn)  # d m' / d th
+                    if inverse:
+                        j10, j20, j30, k01 = 0.0, -ell * math.sin(p), ell * math.cos(p), -kk
+                        j2h = j2v = j3h = j3v = 0.0
+                    else:
+                        j10, j20, j30, k01 = dm * t_psi, -ell * sn * t_psi, ell * c * t_psi, kk
+                        j2h, j2v, j3h, j3v = -ell * sn * t_h, -ell * sn * t_v, ell * c * t_h, ell * c * t_v
+                    m_h = ell * sn + dm * t_h
+                    m_v = -ell * c + dm * t_v
                 for q4 in range(4):
                     ks[st, 0, q4] = k01 * ss1[q4]
                     ks[st, 1, q4] = j10 * ss0[q4]
                     ks[st, 2, q4] = j20 * ss0[q4]
                     ks[st, 3, q4] = j30 * ss0[q4]
-                ks[st, 1, 2] += ell * sn + dm * t_h
-                ks[st, 1, 3] += -ell * c + dm * t_v
+                ks[st, 1, 2] += m_h
+                ks[st, 1, 3] += m_v
                 ks[st, 2, 2] += j2h
                 ks[st, 2, 3] += j2v
                 ks[st, 3, 2] += j3h
@@ -275,9 +317,10 @@ def flow_segments(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.ndarr
 
     Parameters
     ----------
-    par : ndarray, shape (K, 5)
-        Per segment ``(L, L/EI0, kappa G A, mode, du)`` in scaled units;
-        ``kappa G A = 0`` means no shear.
+    par : ndarray, shape (K, 7)
+        Per segment ``(L, L/EI0, kappa G A, mode, du, 1/EA, 1/(kappa G A))`` in scaled units:
+        column 2 the thesis' shear model (0: none), columns 5-6 the Simo-Reissner compliances
+        (0: inextensible, no shear).
     y0 : ndarray, shape (K, 4)
         Segment start states.
     hv : ndarray, shape (K, 2)

@@ -58,7 +58,11 @@ class LinkData:
     ei : float
         EI(0) / EI_ref (``inf`` for rigid links).
     shear : float
-        kappa G A / F_ref when the Timoshenko model runs, else 0.
+        kappa G A / F_ref when the thesis' shear model (Eq. 5.1d) runs, else 0.
+    axial_available : float
+        EA / F_ref (0: not known).
+    strain : (float, float)
+        Compliances ``(1/EA, 1/(kappa G A))`` (scaled) of the Simo-Reissner model when it runs, else zeros.
     model, reason : str
         Which link model runs and why.
     """
@@ -74,6 +78,8 @@ class LinkData:
     ei: float
     shear_available: float
     shear: float = 0.0
+    axial_available: float = 0.0
+    strain: tuple[float, float] = (0.0, 0.0)
     model: str = "elastica"
     reason: str = ""
     psi_known: ArrayFn | None = None
@@ -230,20 +236,28 @@ def _link_data(spec: Spec, k: int, link: Link, units: UnitSystem, L_ref: float, 
     geom = build_geometry(lk, start, end, spec.solver.closure_tol, path, adjust=link.deformed is None)
     taper = taper_law(link, path)
     ei_si = None
-    shear_si = 0.0
+    shear_si = axial_si = 0.0
     if link.EI is not None:
         ei_si = link.EI * units.rigidity
     elif link.section is not None:
         sec = link.section
         ei_si = sec.E * units.stress * sec.second_moment * units.length**4
+    if link.section is not None:
+        sec = link.section
         area, g = sec.area, sec.shear_modulus
         if area is not None and g is not None:
             shear_si = sec.shear_factor * g * units.stress * area * units.length**2
+        if area is not None:
+            axial_si = sec.E * units.stress * area * units.length**2
+    if link.EA is not None:
+        axial_si = link.EA * units.force
+    if link.GA is not None:
+        shear_si = link.GA * units.force
     F_ref = EI_ref / L_ref**2
     data = LinkData(
         index=k, id=link.id, start=jidx[link.start], end=jidx[link.end], rigid=link.rigid, geom=geom,
         taper=taper, ell=geom.length / L_ref, ei=(ei_si / EI_ref) if ei_si else np.inf,
-        shear_available=shear_si / F_ref, spec=link,
+        shear_available=shear_si / F_ref, axial_available=axial_si / F_ref, spec=link,
     )
     data.chord = (end - start) / L_ref
     if link.deformed is not None:
@@ -514,6 +528,44 @@ def _structural_check(model: Model) -> None:
     raise SpecError(problems)
 
 
+def reissner_strain(ln: LinkData, axial: bool, shear: bool) -> tuple[float, float]:
+    """The Simo-Reissner compliances ``(1/EA, 1/(kappa G A))`` of a link (scaled) with axial strain
+    and/or shear on where its data has them."""
+    return (1.0 / ln.axial_available if axial and ln.axial_available > 0 else 0.0,
+            1.0 / ln.shear_available if shear and ln.shear_available > 0 else 0.0)
+
+
+def reissner_name(strain: tuple[float, float]) -> str:
+    """The link model name of Simo-Reissner compliances: "reissner" with shear, "extensible" with axial
+    strain only, "elastica" with neither."""
+    return "reissner" if strain[1] > 0 else "extensible" if strain[0] > 0 else "elastica"
+
+
+def _choose_link_model(ln: LinkData, choice: str, inverse: bool) -> None:
+    """Set a link's model (and why) from ``solver.model``; "auto" is decided after the elastica solve."""
+    data = ("EA" if ln.axial_available > 0 else "") + (" and GA" if ln.shear_available > 0 else "")
+    if ln.rigid:
+        ln.model, ln.reason = "rigid", "marked rigid: solved as a rigid body"
+    elif choice == "elastica":
+        ln.reason = "Euler elastica requested"
+    elif inverse and choice != "thesis-shear":
+        ln.reason = "inverse analyses run the elastica (or the thesis' shear model)"
+    elif choice == "thesis-shear":
+        ln.model, ln.shear = ("thesis-shear", ln.shear_available) if ln.shear_available > 0 else ("elastica", 0.0)
+        ln.reason = ("thesis' shear model (Eq. 5.1d) requested" if ln.shear_available > 0 else
+                     "thesis' shear model requested, but the link has no GA (section A and G or nu, or GA)")
+    elif choice in ("timoshenko", "reissner", "extensible"):
+        ln.strain = reissner_strain(ln, True, choice != "extensible")
+        ln.model = reissner_name(ln.strain)
+        ln.reason = (f"{choice} requested" if ln.model != "elastica" else
+                     f"{choice} requested, but the link has no {'EA' if choice == 'extensible' else 'EA or GA'}: "
+                     "elastica")
+    elif data:
+        ln.reason = f"auto: axial strain / shear ({data.strip(' and')}) estimated after the elastica solve"
+    else:
+        ln.reason = "auto: no EA or GA (EI only, or a section without an area): inextensible elastica"
+
+
 def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None) -> Model:
     """Build the GCM constraint tables of a spec.
 
@@ -540,20 +592,10 @@ def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None) 
     links = [_link_data(spec, k, ln, units, L_ref, EI_ref, jidx) for k, ln in enumerate(spec.links)]
     warnings = [w for ln in links for w in ln.geom.warnings]
     choice = model_choice or spec.solver.model
-    for ln in links:
-        if ln.rigid:
-            ln.model, ln.reason = "rigid", "marked rigid: solved as a rigid body"
-        elif choice == "timoshenko":
-            ln.model, ln.shear = "timoshenko", ln.shear_available
-            ln.reason = "Timoshenko shear model requested"
-        elif choice == "elastica":
-            ln.reason = "Euler elastica requested"
-        elif ln.shear_available > 0:
-            ln.reason = "auto: shear effect estimated after the elastica solve"
-        else:
-            ln.reason = "auto: no shear data (EI only or section without A and G/nu)"
-    pos = np.array([[j.x, j.y] for j in spec.joints]) * units.length / L_ref
     inverse = spec.analysis == "inverse"
+    for ln in links:
+        _choose_link_model(ln, choice, inverse)
+    pos = np.array([[j.x, j.y] for j in spec.joints]) * units.length / L_ref
     numbers = {ln.id: str(ln.index + 1) for ln in links}
     tb = _TableBuilder(links, inverse, lambda i: numbers[links[i].id])
     ends: dict[int, list[tuple[int, int]]] = {i: [] for i in range(len(spec.joints))}

@@ -17,7 +17,7 @@ from typing import Literal
 
 import numpy as np
 
-from ._model import Model
+from ._model import Model, reissner_name
 from ._post import FIELDS, sample_fields
 from ._result import CheckResult, FieldSource, LinkSamples, Result
 from ._shooting import Problem, problem_for
@@ -124,8 +124,9 @@ class LinkFields(FieldSource):
         sls = [slice(off[i], off[i + 1]) for i in range(len(model.links))]
         psi_known = np.concatenate([ln.psi_known(smp.u[sls[ln.index]]) for ln in model.links]) if (  # type: ignore[misc]
             model.inverse) else smp.sigma
+        strain = np.array([disc.compliance(i) for i in range(len(model.links))], dtype=float).reshape(-1, 2)
         arr, max_m = sample_fields(smp.u, smp.sigma, smp.m, smp.x, smp.y, smp.link_of, smp.offsets, E,
-                                   np.asarray(disc.shear, dtype=float), psi_known, model.inverse, st.start_xy,
+                                   np.asarray(disc.shear, dtype=float), strain, psi_known, model.inverse, st.start_xy,
                                    st.ell, Lr / lu, model.F_ref / units.force, model.M_ref / units.moment)
         cols = dict(zip(FIELDS, arr.tolist(), strict=True))
         extra = {"eta": None, "x0": None, "y0": None}
@@ -169,7 +170,8 @@ def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, me
     hv = (E[:, 8:10] * (Fr / fu)).tolist()
     fields = LinkFields(model, prob, z, E)
     links_out = [
-        {"id": ln.id, "model": "timoshenko" if disc.shear[ln.index] > 0 else st.link_models[ln.index],
+        {"id": ln.id, "model": "thesis-shear" if disc.shear[ln.index] > 0 else (
+            reissner_name(disc.compliance(ln.index)) if disc.strain else st.link_models[ln.index]),
          "reason": reasons[ln.index], "h": hv[ln.index][0], "v": hv[ln.index][1], "length": ln.geom.length / lu,
          "segments": disc.segments[ln.index], "steps": disc.steps[ln.index],
          "undeformed": st.undeformed[ln.index], "source": (fields, ln.index)}

@@ -16,7 +16,7 @@ FIELDS = ("u", "x", "y", "psi", "theta", "M", "N", "V")
 
 
 @njit(cache=True, nogil=True)
-def sample_fields(u, sigma, m, x, y, link_of, offsets, E, shear, psi_known, inverse, start_xy, ell,
+def sample_fields(u, sigma, m, x, y, link_of, offsets, E, shear, strain, psi_known, inverse, start_xy, ell,
                   to_length, to_force, to_moment):  # pragma: no cover - compiled
     """Fields along all links (flat, link ``k`` owns ``[offsets[k], offsets[k+1])``).
 
@@ -29,7 +29,9 @@ def sample_fields(u, sigma, m, x, y, link_of, offsets, E, shear, psi_known, inve
     E : ndarray, shape (l, 10)
         Link end quantities (``h, v`` in columns 8, 9).
     shear : ndarray, shape (l,)
-        Scaled ``kappa G A`` of Timoshenko links, 0 for the elastica.
+        Scaled ``kappa G A`` of links running the thesis' shear model, else 0.
+    strain : ndarray, shape (l, 2)
+        Simo-Reissner compliances ``(1/EA, 1/(kappa G A))`` (zeros: none).
     psi_known : ndarray, shape (N,)
         Inverse analyses: the given deformed angle (unused otherwise).
     inverse : bool
@@ -43,8 +45,9 @@ def sample_fields(u, sigma, m, x, y, link_of, offsets, E, shear, psi_known, inve
     -------
     out : ndarray, shape (8, N)
         Rows :data:`FIELDS`: ``u``, position ``x, y``, section angle ``psi``, tangent angle
-        ``theta = psi + gamma``, moment ``M``, axial force ``N = h cos th + v sin th`` and
-        shear force ``V = v cos th - h sin th``.
+        ``theta`` (of the centre line), moment ``M``, axial force ``N = h cos a + v sin a`` and
+        shear force ``V = v cos a - h sin a``, ``a = theta`` under the thesis' shear model, ``a = psi``
+        (the section) otherwise.
     max_abs_M : ndarray, shape (l,)
     """
     n = u.shape[0]
@@ -57,10 +60,16 @@ def sample_fields(u, sigma, m, x, y, link_of, offsets, E, shear, psi_known, inve
         v = E[k, 9]
         p = psi_known[i] if inverse else sigma[i]
         th = p
+        frame = p  # the angle N and V refer to: the tangent (thesis' shear model) or the section (Reissner)
         if shear[k] > 0.0:
             th = p + _shear(h, v, p, shear[k])[0]
-        c = math.cos(th)
-        s = math.sin(th)
+            frame = th
+        cp, sp = math.cos(frame), math.sin(frame)
+        if strain[k, 0] > 0.0 or strain[k, 1] > 0.0:
+            # Simo-Reissner: the centre line's tangent r' ~ (1 + N / EA) t(psi) + V / GA n(psi)
+            th = p + math.atan2(strain[k, 1] * (v * cp - h * sp), 1.0 + strain[k, 0] * (h * cp + v * sp))
+        c = cp
+        s = sp
         out[0, i] = u[i]
         out[3, i] = p
         out[4, i] = th

@@ -67,7 +67,7 @@ class LinkResult(_Out):
     JSON carries them as given."""
 
     id: str
-    model: Literal["elastica", "timoshenko", "rigid"]
+    model: Literal["elastica", "extensible", "reissner", "thesis-shear", "rigid"]
     reason: str
     h: float
     v: float

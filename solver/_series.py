@@ -219,8 +219,8 @@ def flow_segments_series(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, curv: 
     for k in range(nseg):
         if nsteps[k] < 1:
             raise ValueError("need at least one step per segment")
-        if par[k, 2] != 0.0:
-            raise ValueError("the power series flow has no shear")
+        if par[k, 2] != 0.0 or (par.shape[1] > 6 and (par[k, 5] != 0.0 or par[k, 6] != 0.0)):
+            raise ValueError("the power series flow has no shear or axial strain")
         if int(par[k, 3]) != MODE_FORWARD:
             raise ValueError("the power series flow is forward mode only")
         nmax = max(nmax, nsteps[k])

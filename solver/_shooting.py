@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 import threading
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg
@@ -71,24 +71,35 @@ class Discretization:
     ----------
     segments, steps : tuple of int, length l
     shear : tuple of float, length l
-        Scaled ``kappa G A`` of links running the Timoshenko model, 0 for the elastica.
+        Scaled ``kappa G A`` of links running the thesis' shear model (Eq. 5.1d), 0 otherwise.
     tableau : Tableau
+    strain : tuple of (float, float), length l (or empty: none)
+        Scaled compliances ``(1/EA, 1/(kappa G A))`` of links running the Simo-Reissner model
+        ("extensible": axial only; "reissner": shear, and axial where EA is known).
     """
 
     segments: tuple[int, ...]
     steps: tuple[int, ...]
     shear: tuple[float, ...]
     tableau: Tableau
+    strain: tuple[tuple[float, float], ...] = ()
 
     def refined(self, factor: float) -> Discretization:
         """Same segments and models, ``factor`` times the steps."""
         return self.with_steps(tuple(max(1, int(np.ceil(s * factor))) for s in self.steps))
 
     def with_steps(self, steps: tuple[int, ...]) -> Discretization:
-        return Discretization(self.segments, tuple(min(s, MAX_STEPS) for s in steps), self.shear, self.tableau)
+        return replace(self, steps=tuple(min(s, MAX_STEPS) for s in steps))
 
     def with_shear(self, shear: tuple[float, ...]) -> Discretization:
-        return Discretization(self.segments, self.steps, shear, self.tableau)
+        return replace(self, shear=shear)
+
+    def with_strain(self, strain: tuple[tuple[float, float], ...]) -> Discretization:
+        return replace(self, strain=strain)
+
+    def compliance(self, i: int) -> tuple[float, float]:
+        """``(1/EA, 1/(kappa G A))`` of link ``i`` under the Simo-Reissner model (scaled; zeros: elastica)."""
+        return self.strain[i] if self.strain else (0.0, 0.0)
 
 
 def _check_series_link(ln, inverse: bool, shear: float, name: str) -> None:
@@ -97,7 +108,7 @@ def _check_series_link(ln, inverse: bool, shear: float, name: str) -> None:
 
     u = np.linspace(0.0, 1.0, 17)
     curv = ln.geom.deta(u)
-    why = ("inverse analyses" if inverse else "shear (Timoshenko)" if shear > 0 else
+    why = ("inverse analyses" if inverse else "shear or axial strain" if shear > 0 else
            "a varying curvature" if float(np.ptp(curv)) > 1e-9 * (1.0 + float(np.max(np.abs(curv)))) else
            "a varying section" if float(np.ptp(ln.irat(u))) > 1e-12 else "")
     if why:
@@ -252,7 +263,7 @@ class Problem:
         el = np.flatnonzero(~self.rigid)
         self.el = el
         nmax = max([self.disc.steps[self.seg_link[k]] for k in el], default=1)
-        self.par = np.zeros((len(el), 5))
+        self.par = np.zeros((len(el), 7))
         self.nsteps = np.zeros(len(el), dtype=np.int64)
         self.aux = np.zeros((len(el), nmax, tab.stages, 3))
         self.seg_u0 = np.zeros(len(self.seg_link))
@@ -268,7 +279,8 @@ class Problem:
             du = float(self.seg_du[k])
             u = self.seg_u0[k] + (np.arange(n)[:, None] + tab.c[None, :]) * (du / n)
             mode = MODE_INVERSE if self.model.inverse else MODE_FORWARD
-            self.par[row] = (ln.ell, ln.ell / ln.ei, self.disc.shear[ln.index], mode, du)
+            self.par[row] = (ln.ell, ln.ell / ln.ei, self.disc.shear[ln.index], mode, du,
+                             *self.disc.compliance(ln.index))
             self.nsteps[row] = n
             if self.model.inverse:
                 assert ln.dpsi_known is not None and ln.psi_known is not None
@@ -278,7 +290,8 @@ class Problem:
                 self.aux[row, :n, :, 0] = ln.geom.deta(u)
             self.aux[row, :n, :, 1] = ln.irat(u)
             if tab.series:
-                _check_series_link(ln, self.model.inverse, self.disc.shear[ln.index], tab.name)
+                strain = self.disc.shear[ln.index] + sum(self.disc.compliance(ln.index))
+                _check_series_link(ln, self.model.inverse, strain, tab.name)
 
     def _setup_rigid(self) -> None:
         links = self.model.links
@@ -748,7 +761,7 @@ def step_doubling(z, y1c, J, load, flow, asm, flow_fine, asm_fine):  # pragma: n
 
 def problem_for(model: Model, disc: Discretization) -> Problem:
     """The (cached) shooting problem of a model at a discretization."""
-    key = (disc.segments, disc.steps, disc.shear, disc.tableau.name)
+    key = (disc.segments, disc.steps, disc.shear, disc.strain, disc.tableau.name)
     cache = model.problems
     prob = cache.get(key)
     if prob is None:

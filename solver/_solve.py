@@ -7,8 +7,8 @@ Flow of one :func:`solve`::
          -> choose segments/steps (a priori, from loads and tol)
          -> continuation in the load factor lam (0 -> 1) with damped Newton
             (compiled, :mod:`solver._continuation`)
-         -> model "auto": switch links to Timoshenko where the estimated shear
-            deflection exceeds tol, re-solve warm
+         -> model "auto": switch links to Simo-Reissner (axial strain, shear) where
+            their estimated deflection exceeds tol, re-solve warm
          -> step doubling: one Newton step on twice the steps estimates the
             coarse solution's error; above tol, refine and repeat
          -> answer: the Richardson extrapolation of the coarse and the doubled
@@ -43,7 +43,7 @@ from ._continuation import (
 )
 from ._kernel import INTEGRATORS
 from ._methods import METHODS, MIN_DAMPING, IterationResult, Method, iterate, unbounded
-from ._model import Model, build_model
+from ._model import Model, build_model, reissner_name, reissner_strain
 from ._newton import CORRECTIONS, MAX_ITER, SEARCHES, STATUS_MESSAGES
 from ._output import build_result
 from ._result import Result
@@ -70,7 +70,7 @@ CONTINUATION_TOL = 1e-6   # accuracy of intermediate load steps (only lam = 1 ne
 MODEL_CACHE = 32           # models kept for specs that differ only in load values
 MIN_STEPS = 2
 MAX_REFINEMENTS = 5
-SHEAR_SWITCH = 0.5        # switch to Timoshenko when estimated shear deflection > SHEAR_SWITCH * tol
+SHEAR_SWITCH = 0.5        # auto: axial strain / shear on where their estimated deflection > SHEAR_SWITCH * tol
 MAX_VERIFIED_STEPS = MAX_STEPS // 2  # error-controlled grids stay below the cap so that step doubling doubles
 
 
@@ -175,7 +175,8 @@ def initial_discretization(model: Model, method: Method, tol: float, rho: np.nda
         else:
             steps.append(_steps_for(r / n_seg, tol, tab.order))
     shear = tuple(ln.shear for ln in model.links)
-    return Discretization(tuple(segs), tuple(steps), shear, tab)
+    strain = tuple(ln.strain for ln in model.links)
+    return Discretization(tuple(segs), tuple(steps), shear, tab, strain if any(any(c) for c in strain) else ())
 
 
 def _bounds(prob: Problem, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -350,18 +351,21 @@ def richardson_extrapolation(z_coarse: np.ndarray, z_fine: np.ndarray, E_coarse:
     return z_fine + a * (z_fine - z_coarse), E_fine + a * (E_fine - E_coarse)
 
 
-def _shear_estimates(model: Model, prob: Problem, z: np.ndarray) -> np.ndarray:
-    """Estimated tip effect of shear per link: ``L * max|gamma|`` (scaled)."""
-    est = np.zeros(len(model.links))
+def _strain_estimates(model: Model, prob: Problem, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Estimated tip effect of axial strain and of shear per link from an elastica solution:
+    ``L max|N| / EA`` and ``L max|V| / (kappa G A)`` (scaled; 0 without the data), shapes (l,)."""
+    axial, shear = np.zeros(len(model.links)), np.zeros(len(model.links))
     samples = prob.samples(z)
     for ln in model.links:
-        if ln.rigid or ln.shear_available <= 0:
+        if ln.rigid or (ln.shear_available <= 0 and ln.axial_available <= 0):
             continue
         h, v = z[6 * ln.index + 4: 6 * ln.index + 6]
         th = samples.link(ln.index)["sigma"]
-        q = v * np.cos(th) - h * np.sin(th)
-        est[ln.index] = ln.ell * float(np.max(np.abs(q))) / ln.shear_available
-    return est
+        if ln.shear_available > 0:
+            shear[ln.index] = ln.ell * float(np.max(np.abs(v * np.cos(th) - h * np.sin(th)))) / ln.shear_available
+        if ln.axial_available > 0:
+            axial[ln.index] = ln.ell * float(np.max(np.abs(h * np.cos(th) + v * np.sin(th)))) / ln.axial_available
+    return axial, shear
 
 
 _WARM_UP_SPEC = {"joints": [{"id": "A", "x": 0, "y": 0, "ground": "fixed"}, {"id": "B", "x": 1, "y": 0}],
@@ -408,7 +412,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     reasons = [ln.reason for ln in model.links]
     cont_tol = tol
     first_check: _Doubling | None = None  # the continuation's own step-doubling check
-    auto_shear = opts.model == "auto" and any(ln.shear_available > 0 for ln in model.links)
+    auto_shear = opts.model == "auto" and not model.inverse and any(
+        not ln.rigid and (ln.shear_available > 0 or ln.axial_available > 0) for ln in model.links)
     if warm is not None:
         disc = warm.disc
         reasons = list(warm.reasons) or reasons
@@ -456,23 +461,23 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
         if r.converged and auto_shear and disc.tableau.series:
             for ln in model.links:
-                if not ln.rigid and ln.shear_available > 0:
+                if not ln.rigid and (ln.shear_available > 0 or ln.axial_available > 0):
                     reasons[ln.index] = f"auto: integrator {disc.tableau.name} (power series) is elastica only"
         elif r.converged and auto_shear:
-            est = _shear_estimates(model, prob, r.z)
-            shear = list(disc.shear)
+            axial, shear_est = _strain_estimates(model, prob, r.z)
+            strain = list(disc.strain or [(0.0, 0.0)] * len(model.links))
             for ln in model.links:
-                if ln.rigid or ln.shear_available <= 0:
+                if ln.rigid or (ln.shear_available <= 0 and ln.axial_available <= 0):
                     continue
-                if est[ln.index] > SHEAR_SWITCH * tol:
-                    shear[ln.index] = ln.shear_available
-                    reasons[ln.index] = (f"auto: estimated shear deflection {est[ln.index]:.2g} L_ref exceeds "
-                                         f"tol {tol:.0e}: Timoshenko")
-                else:
-                    reasons[ln.index] = (f"auto: estimated shear deflection {est[ln.index]:.2g} L_ref is below "
-                                         f"tol {tol:.0e}: elastica")
-            if tuple(shear) != disc.shear:
-                disc = disc.with_shear(tuple(shear))
+                on_a, on_s = axial[ln.index] > SHEAR_SWITCH * tol, shear_est[ln.index] > SHEAR_SWITCH * tol
+                strain[ln.index] = reissner_strain(ln, on_a, on_s)
+                parts = [f"{what} {est:.2g} L_ref" for what, est, have in (
+                    ("axial strain", axial[ln.index], ln.axial_available > 0),
+                    ("shear", shear_est[ln.index], ln.shear_available > 0)) if have]
+                reasons[ln.index] = (f"auto: estimated effect of {' and '.join(parts)} against tol {tol:.0e}: "
+                                     f"{reissner_name(strain[ln.index])}")
+            if any(any(c) for c in strain) and tuple(strain) != disc.strain:
+                disc = disc.with_strain(tuple(strain))
                 prob = problem_for(model, disc)
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
     E_answer: np.ndarray | None = None  # with z_answer: the extrapolated answer

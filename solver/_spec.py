@@ -259,6 +259,8 @@ class Link(_Base):
     start: str
     end: str
     EI: float | None = None
+    EA: float | None = None  # axial rigidity (force); else E A of the section, if it has an area
+    GA: float | None = None  # shear rigidity kappa G A (force); else that of the section
     section: Section | None = None
     length: float | None = None
     shape: Shape = Field(default_factory=lambda: Straight(type="straight"))
@@ -273,6 +275,14 @@ class Link(_Base):
     def _ei(cls, v: float | None) -> float | None:
         if v is not None and not v > 0:
             raise ValueError(f"EI must be > 0 (flexural rigidity in force*length^2), got {v}")
+        return v
+
+    @field_validator("EA", "GA")
+    @classmethod
+    def _rigidity(cls, v: float | None, info: Any) -> float | None:
+        if v is not None and not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"{info.field_name} must be a finite number > 0 (a rigidity in force units), got {v}; "
+                             "omit it for an inextensible (EA) or shear-rigid (GA) link")
         return v
 
     @field_validator("length")
@@ -343,7 +353,10 @@ class SolverOptions(_Base):
 
     method: str = "gmsm"
     tol: Annotated[float, Field(ge=1e-13, le=1e-2)] = 1e-8
-    model: Literal["auto", "elastica", "timoshenko"] = "auto"
+    # auto: the elastica, with axial strain and shear (Simo-Reissner) on the links where their estimated
+    # effect exceeds tol; timoshenko = reissner (shear and, where EA is known, axial strain); extensible:
+    # axial strain only; thesis-shear: the thesis' Eq. 5.1d (shear on an inextensible centre line)
+    model: Literal["auto", "elastica", "extensible", "reissner", "timoshenko", "thesis-shear"] = "auto"
     segments: Annotated[int, Field(ge=1, le=400)] | None = None
     steps: Annotated[int, Field(ge=1, le=4000)] | None = None
     integrator: str = "dop853"
@@ -465,12 +478,18 @@ def _check_references(spec: Spec) -> list[tuple[str, str]]:
         else:
             if link.deformed is not None or link.forces is not None:
                 problems.append((f"links[{i}]", '"deformed" and "forces" are inputs of "analysis": "inverse" only'))
-        if spec.solver.model == "timoshenko" and not link.rigid:
+        model = spec.solver.model
+        if model in ("timoshenko", "reissner", "thesis-shear", "extensible") and not link.rigid:
             sec = link.section
-            if sec is None or sec.area is None or sec.shear_modulus is None:
-                problems.append(
-                    (f"links[{i}].section", 'model "timoshenko" needs a section with A (or b, h) and G (or nu)')
-                )
+            area = sec is not None and sec.area is not None
+            has_ga = link.GA is not None or (area and sec is not None and sec.shear_modulus is not None)
+            has_ea = link.EA is not None or area
+            if model == "extensible" and not has_ea:
+                problems.append((f"links[{i}]", 'model "extensible" needs the axial rigidity: "EA", or a section '
+                                 "with A (or b, h)"))
+            elif model != "extensible" and not has_ga:
+                problems.append((f"links[{i}]", f'model "{model}" needs the shear rigidity: "GA", or a section with '
+                                 "A (or b, h) and G (or nu)"))
     for i, j in enumerate(spec.joints):
         if j.id not in used:
             problems.append((f"joints[{i}]", f"joint {j.id} is not connected to any link; connect it or delete it"))

@@ -8,12 +8,15 @@ prescribed motions: the *kinematic* rows) is linear in the link end quantities.
 Dead loads do no second-order work.  So the second variation of the Lagrangian
 is, per link::
 
-    elastica / Timoshenko:  int_0^L EI dpsi'^2 + kGA dgamma^2 + g (dpsi + dgamma)^2 ds,
-                            g = h cos theta + v sin theta,  theta = psi + gamma
+    elastica / thesis' shear:  int_0^L EI dpsi'^2 + kGA dgamma^2 + g (dpsi + dgamma)^2 ds,
+                               g = h cos theta + v sin theta,  theta = psi + gamma
+    Simo-Reissner:             int_0^L EI dpsi'^2 + EA deps^2 + GA dgam^2 + ((1 + eps) N + gam V) dpsi^2
+                               - 2 V dpsi deps + 2 N dpsi dgam ds   (N, V: section frame)
     rigid body:             (h c_x + v c_y) dphi^2            (c the chord vector)
 
 on the tangent space ``C q = 0`` of the linearized constraints
-(closure: ``dr(1) - dr(0) = L int n(theta) (dpsi + dgamma) du``, ``n = (-sin, cos)``;
+(closure: ``dr(1) - dr(0) = L int n(theta) (dpsi + dgamma) du``, ``n = (-sin, cos)``, or for
+Simo-Reissner ``L int ((1 + eps) n - gam t) dpsi + t deps + n dgam du``;
 the kinematic rows in ``dpsi(0), dpsi(1), dr(0), dr(1)``; prescribed values held).
 The equilibrium is stable when this quadratic form is positive definite; the
 number of its negative eigenvalues is the Morse index.
@@ -201,29 +204,48 @@ def assess_stability(model: Model, prob: Problem, z: np.ndarray) -> StabilityInf
         ug, wg, N, D = _quadratic_rule(ne)
         psi = _hermite(un, psin, dpsin, ug)
         s = float(prob.disc.shear[i])
-        gam = _shear_angles(h, v, psi, s) if s > 0.0 else np.zeros_like(psi)
-        th = psi + gam
-        g = h * np.cos(th) + v * np.sin(th)
+        ca, cg = prob.disc.compliance(i)
+        c, sn = np.cos(psi), np.sin(psi)
+        # per Gauss point: the geometric term of dpsi^2, the closure's dpsi coefficients (x, y rows), and
+        # the extra strain fields (their stiffness, coupling to dpsi, closure coefficients)
+        extra: list[tuple] = []
+        if ca > 0.0 or cg > 0.0:  # Simo-Reissner: r' = L ((1 + eps) t + gamma n), eps = N / EA, gamma = V / GA
+            nf = h * c + v * sn
+            vf = v * c - h * sn
+            e1 = 1.0 + ca * nf
+            gr = cg * vf
+            g = e1 * nf + gr * vf
+            cx, cy = e1 * sn + gr * c, -(e1 * c - gr * sn)
+            if ca > 0.0:
+                extra.append((np.full_like(psi, 1.0 / ca), -vf, -c, -sn))
+            if cg > 0.0:
+                extra.append((np.full_like(psi, 1.0 / cg), nf, sn, -c))
+        else:  # elastica, or the thesis' shear model: theta = psi + gamma(psi, h, v) on an inextensible line
+            th = psi + _shear_angles(h, v, psi, s) if s > 0.0 else psi
+            g = h * np.cos(th) + v * np.sin(th)
+            cx, cy = np.sin(th), -np.cos(th)
+            if s > 0.0:
+                extra.append((s + g, g, cx, cy))
         ei = ln.ei / ln.irat(ug)
         wl = wg * ln.ell
         nn, ng = N.shape[1], N.shape[0]
-        nshear = ng if s > 0.0 else 0
+        nshear = ng * len(extra)
         size = nn + nshear + 4
         H = np.zeros((size, size))
         Mass = np.zeros((size, size))
         H[:nn, :nn] = D.T @ ((wg * ei / ln.ell)[:, None] * D) + N.T @ ((wl * g)[:, None] * N)
         Mass[:nn, :nn] = N.T @ (wl[:, None] * N)
         Cl = np.zeros((2, size))
-        Cl[0, :nn] = (wl * np.sin(th)) @ N
-        Cl[1, :nn] = -(wl * np.cos(th)) @ N
-        if nshear:
-            gs = slice(nn, nn + ng)
-            H[gs, gs] = np.diag(wl * (s + g))
-            H[:nn, gs] = N.T * (wl * g)[None, :]
+        Cl[0, :nn] = (wl * cx) @ N
+        Cl[1, :nn] = (wl * cy) @ N
+        for f, (stiff, couple, fx, fy) in enumerate(extra):
+            gs = slice(nn + f * ng, nn + (f + 1) * ng)
+            H[gs, gs] = np.diag(wl * stiff)
+            H[:nn, gs] = N.T * (wl * couple)[None, :]
             H[gs, :nn] = H[:nn, gs].T
             Mass[gs, gs] = np.diag(wl)
-            Cl[0, gs] = wl * np.sin(th)
-            Cl[1, gs] = -wl * np.cos(th)
+            Cl[0, gs] = wl * fx
+            Cl[1, gs] = wl * fy
         p = nn + nshear
         Cl[0, [p, p + 2]] = (-1.0, 1.0)
         Cl[1, [p + 1, p + 3]] = (-1.0, 1.0)

@@ -171,7 +171,8 @@ def test_bad_check_key():
 def test_timoshenko_needs_shear_data():
     spec = cantilever()
     spec["solver"]["model"] = "timoshenko"
-    assert "links[0].section" in _fields(_error(spec))
+    err = _error(spec)
+    assert "links[0]" in _fields(err) and "GA" in str(err)
 
 
 def test_over_constrained_extra_load_is_rejected():

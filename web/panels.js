@@ -221,6 +221,11 @@ function linkForm(f, store, i, u) {
       rows.push(f.number(key, `section.${key}`, link.section[key], unitKey ? u[unitKey] : "", (s, v) => setOpt(s.links[i].section, key, v)));
     }
   }
+  if (mode !== "rigid") {
+    // axial and shear rigidity (Simo-Reissner; blank: from the section, else inextensible / shear-rigid)
+    rows.push(f.number("EA (axial)", "EA", link.EA, u.force, (s, v) => setOpt(s.links[i], "EA", v)));
+    rows.push(f.number("GA (shear, κGA)", "GA", link.GA, u.force, (s, v) => setOpt(s.links[i], "GA", v)));
+  }
   rows.push(...shapeRows(f, link, i, u));
   rows.push(f.number("length", "length", link.length, u.length, (s, v) => setOpt(s.links[i], "length", v)));
   rows.push(f.text("taper I(u)/I(0)", "taper", link.taper ?? "", (s, v) => {
@@ -270,7 +275,7 @@ function specForm(f, store, u) {
     h("h4", {}, "Solver"),
     f.select("method", "solver.method", sv.method || "gmsm", { gmsm: "gmsm (multiple shooting)", gsm: "gsm (single shooting)", "bounded-gn": "bounded-gn" }, setSolver("method")),
     f.number("tol", "solver.tol", sv.tol, "", setSolver("tol")),
-    f.select("model", "solver.model", sv.model || "auto", { auto: "auto", elastica: "elastica", timoshenko: "timoshenko" }, setSolver("model")),
+    f.select("model", "solver.model", sv.model || "auto", { auto: "auto", elastica: "elastica", extensible: "extensible (EA)", reissner: "Reissner (EA, GA)", timoshenko: "timoshenko (= Reissner)", "thesis-shear": "thesis shear (Eq. 5.1d)" }, setSolver("model")),
     f.select("integrator", "solver.integrator", sv.integrator || "dop853", { dop853: "dop853", dopri5: "dopri5", rk4: "rk4", series5: "series5 (power series, App. D)", series7: "series7 (power series, App. D)" }, setSolver("integrator")),
     f.number("segments", "solver.segments", sv.segments, "", setSolver("segments", Math.round)),
     f.number("steps", "solver.steps", sv.steps, "", setSolver("steps", Math.round)),
