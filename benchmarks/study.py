@@ -52,7 +52,7 @@ from reference import corotational_fe as fe  # noqa: E402
 from reference.frisch_fay import cantilever_tip  # noqa: E402
 from specs import EXAMPLES, cantilever, sixbar  # noqa: E402
 
-from benchmarks import peers  # noqa: E402
+from benchmarks import branches, peers  # noqa: E402
 from benchmarks.peers import cantilever_bvp, sixbar_bvp  # noqa: E402
 from solver import Result, solve, sweep  # noqa: E402
 
@@ -888,6 +888,7 @@ def write_doc(out_dir: Path, scenes: list[Scene], points: dict[str, list[Point]]
           f"OpenSees{_peer_errors(stab6)}); wrong branch: converged elsewhere; failed: not converged.", "",
           "![six-bar stability map](img/stability_sixbar.svg)", ""]
     L += _map_table(stab6, "Fy")
+    L += [""] + branches.doc_lines(*meta["branches"])
     L += ["", "## Model choice: elastica against Timoshenko", "",
           "Cantilever, square section b = h, E = 1e9, G = E / (E/G), kappa = 5/6, vertical tip force at k = 1;",
           "error = |tip(elastica) - tip(Timoshenko)| / L, both at tol 1e-11.", "",
@@ -1034,16 +1035,22 @@ def run(quick: bool = False, out_dir: Path = ROOT / "docs") -> dict:
     fys, stab6, info6 = stability_sixbar(quick)
     _csv(img / "stability_sixbar.csv", stab6)
     files += chart_stability(fys, stab6, img, key="Fy", stem="stability_sixbar", xlabel="Fy at J2 (N)")
+    factors, col = branches.column_map(quick)
+    _csv(img / "stability_column.csv", col)
+    files += chart_stability(factors, col, img, key="P/Pcr", stem="stability_column",
+                             xlabel="P / P_cr (clamped-free column, lateral load 1e-3 P)")
+    batista = branches.batista_rows()
     curves, picks = model_choice(quick)
     _csv(img / "model_choice.csv", curves)
     _csv(img / "model_auto.csv", picks)
     files += chart_model(curves, img)
-    files += [img / n for n in ("study_points.csv", "stability.csv", "stability_sixbar.csv", "model_choice.csv",
-                                "model_auto.csv")]
+    files += [img / n for n in ("study_points.csv", "stability.csv", "stability_sixbar.csv", "stability_column.csv",
+                                "model_choice.csv", "model_auto.csv")]
     runtime = time.perf_counter() - t_start
     meta = {"quick": quick, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "runtime": runtime,
             "reading": _reading(scenes, points, stab, stab6), "sixbar_map": (fys, stab6, info6),
-            "opensees": _opensees_version(), "timoshenko_probe": _timoshenko_probe()}
+            "opensees": _opensees_version(), "timoshenko_probe": _timoshenko_probe(),
+            "branches": (factors, col, batista)}
     files.append(write_doc(out_dir, scenes, points, ks, stab, curves, picks, meta))
     return {"points": all_pts, "stability": stab, "stability_sixbar": stab6, "model_curves": curves,
             "model_picks": picks, "files": files, "runtime_s": runtime, "scenes": [s.name for s in scenes]}

@@ -18,6 +18,12 @@ def test_study_quick(tmp_path):
                  "headline.png", "headline.svg"):
         assert (img / name).stat().st_size > 0, name
     doc = (tmp_path / "benchmarks.md").read_text()
+    assert (img / "stability_column.svg").stat().st_size > 0 and (img / "stability_column.csv").stat().st_size > 0
+    assert "img/stability_column.svg" in doc and "Batista (2016)" in doc
+    with (img / "stability_column.csv").open() as fh:
+        column = list(csv.DictReader(fh))
+    # the default lands on the buckled, stable branch past the Euler load (the imperfect elastica)
+    assert all(r["class"] == "physical" for r in column if r["method"] == "cmech (stable path)")
     for ref in ("img/study_sixbar.svg", "img/stability_map.svg", "img/stability_sixbar.svg", "img/headline.svg",
                 "img/study_arc.svg", "img/study_planar_spring.svg", "img/study_timoshenko.svg"):
         assert ref in doc, ref
