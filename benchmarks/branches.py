@@ -116,7 +116,8 @@ def doc_lines(factors: list[float], rows: list[dict], batista: list[dict]) -> li
          f"A clamped-free column (EI = 1, L = 1) at P / P_cr = {', '.join(f'{f:g}' for f in factors)}, with a",
          f"lateral load of {IMPERFECTION:g} P. Reference: Frisch-Fay's elastica of this imperfect problem (the",
          f"buckled, stable branch). Physical: tip within {BRANCH_TOL:g} L ({PEER_BRANCH_TOL:g} L for OpenSees",
-         f"with {ELEMENTS} elements); wrong branch: converged on the nearly straight, unstable equilibrium (or elsewhere).", "",
+         f"with {ELEMENTS} elements); wrong branch: converged on the nearly straight, unstable equilibrium",
+         "(or elsewhere).", "",
          "![column stability map](img/stability_column.svg)", "",
          "| method | " + " | ".join(f"{f:g}" for f in factors) + " |", "|---|" + "---|" * len(factors)]
     for m in methods:
