@@ -282,6 +282,8 @@ function specForm(f, store, u) {
     f.number("max iterations", "solver.max_iterations", sv.max_iterations, "", setSolver("max_iterations", Math.round)),
     f.number("time limit", "solver.time_limit", sv.time_limit, "s", setSolver("time_limit")),
     f.check("continuation", "solver.continuation", sv.continuation !== false, (s, v) => setSolver("continuation")(s, v ? null : false)),
+    f.check("stability test", "solver.stability", sv.stability !== false, (s, v) => setSolver("stability")(s, v ? null : false)),
+    f.check("stable path", "solver.stable_path", sv.stable_path !== false, (s, v) => setSolver("stable_path")(s, v ? null : false)),
   ];
 }
 
