@@ -25,6 +25,7 @@ notes for the result's message.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -123,6 +124,9 @@ def follow_stable_path(run, prob: Problem, z0: np.ndarray, lam_end: float = 1.0)
     last: IterationResult | None = None
     while lam < lam_end:
         attempts += 1
+        if time.perf_counter() > run.t_end:
+            report.notes.append(f"stable path-following reached the time limit at load factor {lam:.6g}")
+            break
         if attempts > MAX_STABLE_STEPS:
             report.notes.append(f"stable path-following gave up after {MAX_STABLE_STEPS} load steps at load "
                                 f"factor {lam:.6g}")

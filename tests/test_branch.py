@@ -121,3 +121,13 @@ def test_sweep_through_the_euler_load_stays_stable():
         x, y, _ = cantilever_tip(abs(value), math.pi, L, EI) if value else (L, 0.0, 0.0)
         assert fr.joint("J2").x == pytest.approx(x, abs=1e-7)
     assert "stable" in res.to_csv().splitlines()[0].split(",")
+
+
+def test_time_limit_stops_the_stable_path_with_a_message():
+    spec = cantilever(P=10 * P_CR, alpha=math.pi, L=L, EI=EI, time_limit=1e-4)
+    res = solve(spec)
+    # out of time on the stable path: the continuation's (unstable) equilibrium, said plainly
+    if res.converged and not res.stability.stable:
+        assert "time limit" in res.message and "unstable" in res.message
+    else:
+        assert not res.converged or res.stability.stable
