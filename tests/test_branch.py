@@ -11,6 +11,8 @@ import json
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from reference.frisch_fay import cantilever_tip
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipk
@@ -131,3 +133,16 @@ def test_time_limit_stops_the_stable_path_with_a_message():
         assert "time limit" in res.message and "unstable" in res.message
     else:
         assert not res.converged or res.stability.stable
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(f=st.floats(0.2, 8.0), lateral=st.floats(1e-3, 0.1), sign=st.sampled_from([-1.0, 1.0]),
+       EI=st.floats(0.5, 5.0), length=st.floats(0.5, 2.0))
+def test_fuzzed_columns_end_on_the_stable_elastica(f, lateral, sign, EI, length):
+    P = f * math.pi**2 * EI / (4 * length**2)
+    Q = sign * lateral * P
+    res = solve(cantilever(P=math.hypot(P, Q), alpha=math.atan2(Q, -P), L=length, EI=EI))
+    assert res.converged, res.message
+    assert res.stability is not None and res.stability.stable, res.message
+    x, y, _ = cantilever_tip(math.hypot(P, Q), math.atan2(Q, -P), length, EI)
+    assert math.hypot(res.joint("J2").x - x, res.joint("J2").y - y) <= 1e-7 * length

@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_bvp
 
 from solver import assess_stability, solve
@@ -163,3 +165,12 @@ def test_clamped_clamped_beam_stretches(F):
         assert res.joint("C").dy == pytest.approx(-F * L**3 / (192 * EI), rel=1e-4)  # linear bending
     else:
         assert abs(res.joint("C").dy) < F * L**3 / (192 * EI) and h > 0  # stiffer than bending alone, in tension
+
+
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(EA=st.floats(3.0, 1e3), GA=st.floats(3.0, 1e3), Fx=st.floats(-1.0, 3.0), Fy=st.floats(-3.0, 3.0))
+def test_fuzzed_reissner_cantilevers_match_solve_bvp(EA, GA, Fx, Fy):
+    res = solve(cantilever(EI=1.0, EA=EA, GA=GA, Fx=Fx, Fy=Fy, tol=1e-10))
+    assert res.converged, res.message
+    x, y = _bvp_tip(1.0, EA, GA, Fx, Fy)
+    assert math.hypot(res.joint("B").x - x, res.joint("B").y - y) <= 1e-7
