@@ -186,9 +186,10 @@ class Model:
             out += [f"{ang}{n}(0)", mom, f"x{n}(0)", f"y{n}(0)", f"h{n}", f"v{n}"]
         return out + [e.label for e in self.extras]
 
-    def slot_index(self, joint: str, fieldname: str) -> int:
+    def slot_index(self, joint: str, fieldname: str, load_index: int | None = None) -> int:
+        """The load slot of ``fieldname`` at ``joint`` (of load entry ``load_index`` when given; else the first)."""
         for k, s in enumerate(self.slots):
-            if s.joint == joint and s.field == fieldname:
+            if s.joint == joint and s.field == fieldname and load_index in (None, s.load_index):
                 return k
         raise KeyError(f"no load {fieldname} at joint {joint}")
 
@@ -338,10 +339,13 @@ def _joint_rows(tb: _TableBuilder, spec: Spec, ji: int, ends: list[tuple[int, in
     loads = [(k, ld) for k, ld in enumerate(spec.loads) if ld.joint == jid]
 
     def load_field(fieldname: str) -> tuple[int, float] | None:
-        for k, ld in loads:
-            if getattr(ld, fieldname) is not None:
-                return k, getattr(ld, fieldname)
-        return None
+        """The (only) load entry prescribing a motion ``fieldname`` (the spec rejects two)."""
+        found = load_fields(fieldname)
+        return found[0] if found else None
+
+    def load_fields(fieldname: str) -> list[tuple[int, float]]:
+        """Every load entry giving ``fieldname`` at this joint: forces and moments add up."""
+        return [(k, getattr(ld, fieldname)) for k, ld in loads if getattr(ld, fieldname) is not None]
 
     def unknown_field(fieldname: str) -> bool:
         return any(ld.unknown and fieldname in ld.unknown for _, ld in loads)
@@ -414,10 +418,12 @@ def _joint_rows(tb: _TableBuilder, spec: Spec, ji: int, ends: list[tuple[int, in
                        const=float(dvec @ pos[ji]), lterms=plterms)
             for cc in comps:
                 coef = dvec[0] if cc == "x" else dvec[1]
-                fl = load_field("F" + cc)
-                if fl is not None and coef != 0.0:
-                    lterms.append((coef, tb.slot(jid, "F" + cc, fl[0], fl[1], force_scale)))
-                    rhs_parts.append(f"F{cc}({jid})")
+                for fl in load_fields("F" + cc):
+                    slot = tb.slot(jid, "F" + cc, fl[0], fl[1], force_scale)
+                    if coef != 0.0:
+                        lterms.append((coef, slot))
+                        rhs_parts.append(f"F{cc}({jid})")
+                    # (across a slider the force goes straight into its reaction: a slot, in no row)
                 if tb.inverse and unknown_field("F" + cc) and coef != 0.0:
                     ex = tb.extra(f"F{cc}({jid})", jid, "F" + cc)
                     xterms.append((-coef, ex))
@@ -452,8 +458,7 @@ def _joint_rows(tb: _TableBuilder, spec: Spec, ji: int, ends: list[tuple[int, in
     xterms = []
     mterms: list[tuple[float, int]] = []
     rhs_parts = []
-    mload = load_field("M")
-    if mload is not None:
+    for mload in load_fields("M"):
         mterms.append((1.0, tb.slot(jid, "M", mload[0], mload[1], moment_scale)))
         rhs_parts.append(f"M({jid})")
     if tb.inverse and unknown_field("M"):

@@ -43,7 +43,7 @@ class _ResultStatic:
     joint_angle: np.ndarray                    # (nj,) index into the (l, 2) end rotations of the joint's first end
     react_joints: list[int]                    # joints with a support or prescribed motion
     react_matrix: np.ndarray                   # (3 nr, l * 10): sum of attached end forces / moments, signed
-    react_slots: np.ndarray                    # (3 nr,) load slot subtracted (Fx, Fy, M), -1 for none
+    react_slots: np.ndarray                    # (3 nr, nslot): the load slots subtracted (Fx, Fy, M)
     start_xy: np.ndarray                       # (l, 2) scaled start joint of every link
     ell: np.ndarray                            # (l,) scaled link lengths
     link_models: list[str]                     # "rigid", else "elastica" (a Timoshenko link says so per result)
@@ -67,11 +67,13 @@ def _result_static(model: Model) -> _ResultStatic:
         joint_xy = np.array([[10 * ends[0][0] + 2 + 4 * ends[0][1], 10 * ends[0][0] + 3 + 4 * ends[0][1]]
                              for ends in attached], dtype=int).reshape(-1, 2)
         joint_angle = np.array([2 * ends[0][0] + ends[0][1] for ends in attached], dtype=int)
-        slot_of = {(sl.joint, sl.field): k for k, sl in enumerate(model.slots)}
+        slot_of: dict[tuple[str, str], list[int]] = {}
+        for k, sl in enumerate(model.slots):
+            slot_of.setdefault((sl.joint, sl.field), []).append(k)
         react = [ji for ji, jt in enumerate(joints) if jt.ground is not None or any(
             (jt.id, f) in slot_of for f in ("dx", "dy", "rotation"))]
         R = np.zeros((3 * len(react), 10 * len(model.links)))
-        rs = np.full(3 * len(react), -1, dtype=int)
+        rs = np.zeros((3 * len(react), len(model.slots)))  # the joint's own loads (they add up)
         for r, ji in enumerate(react):
             jt = joints[ji]
             for k, e in attached[ji]:
@@ -82,7 +84,8 @@ def _result_static(model: Model) -> _ResultStatic:
                     R[3 * r + 2, 10 * k + 1 + 4 * e] += sign
             for q, f in enumerate(("Fx", "Fy", "M")):
                 if f != "M" or jt.type == "clamped":
-                    rs[3 * r + q] = slot_of.get((jt.id, f), -1)
+                    for k in slot_of.get((jt.id, f), []):
+                        rs[3 * r + q, k] = 1.0
         start_xy = np.array([model.joint_pos[ln.start] for ln in model.links], dtype=float).reshape(-1, 2)
         ell = np.array([ln.ell for ln in model.links], dtype=float)
         kinds = ["rigid" if ln.rigid else "elastica" for ln in model.links]
@@ -193,11 +196,7 @@ def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, me
                   for ji, jt in enumerate(spec.joints)]
     reactions = []
     if st.react_joints:
-        R = (st.react_matrix @ Ef).tolist()
-        wl = w.tolist()
-        for q, k in enumerate(st.react_slots.tolist()):
-            if k >= 0:
-                R[q] -= wl[k]
+        R = (st.react_matrix @ Ef - st.react_slots @ w).tolist()
         ff, mf = Fr / fu, Mr / units.moment
         reactions = [{"joint": spec.joints[ji].id, "Fx": R[3 * r] * ff, "Fy": R[3 * r + 1] * ff,
                       "M": R[3 * r + 2] * mf} for r, ji in enumerate(st.react_joints)]

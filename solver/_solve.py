@@ -399,8 +399,8 @@ def solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarr
 
 
 def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarray | None = None,
-                 method_name: str | None = None, tol: float | None = None) -> Result:
-    t0 = time.perf_counter()
+                 method_name: str | None = None, tol: float | None = None, started: float | None = None) -> Result:
+    t0 = time.perf_counter() if started is None else started  # (solve(): the clock includes building the model)
     opts = model.spec.solver
     tol = opts.tol if tol is None else tol
     check_stability = opts.stability and not model.inverse
@@ -631,6 +631,6 @@ def solve(spec: Spec | dict | str, *, warm: SolveState | None = None) -> Result:
     t0 = time.perf_counter()
     model, loads = cached_model(spec)
     with small_system_threads(model.n_unknowns):
-        result = _solve_model(model, warm=warm, loads=loads)
+        result = _solve_model(model, warm=warm, loads=loads, started=t0)
     result.time = time.perf_counter() - t0
     return result

@@ -498,6 +498,7 @@ def _check_references(spec: Spec) -> list[tuple[str, str]]:
         for jid in (link.start, link.end):
             if jid in link_count:
                 link_count[jid] += 1
+    prescribed: dict[tuple[str, str], int] = {}
     for i, load in enumerate(spec.loads):
         if load.joint not in jidx:
             problems.append((f"loads[{i}].joint", f"unknown joint {load.joint!r}; known joints: {known}"))
@@ -519,6 +520,13 @@ def _check_references(spec: Spec) -> list[tuple[str, str]]:
             )
         if load.unknown and spec.analysis != "inverse":
             problems.append((f"loads[{i}].unknown", 'unknown loads are for "analysis": "inverse" only'))
+        for f in ("dx", "dy", "rotation"):
+            if getattr(load, f) is not None:
+                first = prescribed.setdefault((load.joint, f), i)
+                if first != i:
+                    problems.append((f"loads[{i}].{f}", f"joint {joint.id} already has a prescribed {f} in "
+                                     f"loads[{first}]; give one value (forces and moments at a joint add up, "
+                                     "prescribed motions do not)"))
         if joint.ground == "fixed" and any(getattr(load, f) is not None for f in ("Fx", "Fy")):
             problems.append(
                 (

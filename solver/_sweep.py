@@ -105,7 +105,9 @@ class SweepResult:
         }
 
 
-def _with_load(spec: Spec, load: int | None, joint: str | None, fieldname: str, value: float) -> tuple[Spec, str]:
+def _with_load(spec: Spec, load: int | None, joint: str | None, fieldname: str, value: float
+               ) -> tuple[Spec, str, int]:
+    """The spec with the swept value set; the joint and the index of the swept load entry."""
     loads = [ld.model_copy() for ld in spec.loads]
     if load is not None:
         if not 0 <= load < len(loads):
@@ -118,12 +120,14 @@ def _with_load(spec: Spec, load: int | None, joint: str | None, fieldname: str, 
         for k, ld in enumerate(loads):
             if ld.joint == joint:
                 loads[k] = ld.model_copy(update={fieldname: value})
+                load = k
                 break
         else:
             loads.append(Load.model_validate({"joint": joint, fieldname: value}))
+            load = len(loads) - 1
     data = spec.model_dump()
     data["loads"] = [ld.model_dump(exclude_none=True) for ld in loads]
-    return load_spec(data), joint
+    return load_spec(data), joint, load
 
 
 def _row(fr: Result, columns: list[str]) -> list[float]:
@@ -166,9 +170,9 @@ def plan_sweep(spec_in: Spec | dict | str, *, field: str, stop: float, steps: in
         load = 0
     values = np.linspace(start, stop, steps)
     big = float(values[np.argmax(np.abs(values))])
-    spec_big, jid = _with_load(spec, load, joint, field, big)
+    spec_big, jid, index = _with_load(spec, load, joint, field, big)
     model = build_model(spec_big)
-    k = model.slot_index(jid, field)
+    k = model.slot_index(jid, field, index)
     ref = solve_model(model)
     state: SolveState = ref._state
     if not ref.converged:
