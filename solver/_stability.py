@@ -60,7 +60,8 @@ CRITICAL_RTOL = 1e-7   # ... within +-CRITICAL_RTOL * scale as a critical (neutr
 MIN_ELEMENTS, MAX_ELEMENTS = 8, 48  # quadratic elements per compliant link
 TURN_PER_ELEMENT = 0.25  # rad of turning of the solution per element (at most)
 WAVES_PER_ELEMENT = 0.2  # L sqrt(|force| / EI) per element (at most)
-DENSE_STABILITY_VARIABLES = 600  # the dense null space and eigenproblem up to this size; condensed beyond
+DENSE_STABILITY_VARIABLES = 300  # the dense null space and eigenproblem up to this size; condensed beyond
+TENSION_SHORTCUT_LINKS = 6  # above this many links, a mechanism without compression skips the eigenproblem
 SAMPLES_PER_LINK = 33  # step nodes per link (at least) for psi: the link fields' grid (solver._output.MIN_SAMPLES)
 _GAUSS_X = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
 _GAUSS_W = np.array([5.0, 8.0, 5.0]) / 9.0
@@ -161,12 +162,33 @@ def _elements(ell: float, ei_min: float, h: float, v: float, psi: np.ndarray) ->
     return int(min(MAX_ELEMENTS, want))
 
 
+def _in_tension(model: Model, prob: Problem, smp, E: np.ndarray) -> bool:  # noqa: ANN001
+    """Whether every term of the Hessian is non-negative: elastica links with ``h cos psi + v sin psi >= 0``
+    at every sample (no compression) and rigid links with ``h c_x + v c_y >= 0``.  The reduced Hessian is
+    then positive semi-definite, and definite where the shooting system is regular (it converged)."""
+    for ln in model.links:
+        i = ln.index
+        h, v = E[i, 8], E[i, 9]
+        if ln.rigid:
+            if h * (E[i, 6] - E[i, 2]) + v * (E[i, 7] - E[i, 3]) < -1e-12 * (abs(h) + abs(v)) * ln.ell:
+                return False
+            continue
+        if prob.disc.shear[i] > 0.0 or any(prob.disc.compliance(i)):
+            return False  # (the strain fields couple to dpsi: no simple sign rule)
+        psi = smp.sigma[smp.offsets[i]: smp.offsets[i + 1]]
+        if float(np.min(h * np.cos(psi) + v * np.sin(psi))) < -1e-12 * (abs(h) + abs(v)):
+            return False  # (rounding: a tip-loaded chain's root has h cos psi + v sin psi ~ -1e-17)
+    return True
+
+
 def assess_stability(model: Model, prob: Problem, z: np.ndarray) -> StabilityInfo | None:
     """Stability of the equilibrium ``z`` (n,) of ``prob`` (forward statics; None for inverse analyses).
 
     Up to :data:`DENSE_STABILITY_VARIABLES` discretized variables the reduced Hessian is formed
     densely (:func:`_dense`, with the lowest eigenvalue); larger problems count the negative modes
-    by condensation (:func:`_condensed`, about 5 rows per link, no lowest eigenvalue).
+    by condensation (:func:`_condensed`, about 5 rows per link, no lowest eigenvalue), or, above
+    :data:`TENSION_SHORTCUT_LINKS` links with no compression anywhere, are stable at once
+    (:func:`_in_tension`).
 
     Returns
     -------
@@ -178,6 +200,10 @@ def assess_stability(model: Model, prob: Problem, z: np.ndarray) -> StabilityInf
     need = tuple(max(disc.steps[i], math.ceil(SAMPLES_PER_LINK / disc.segments[i])) for i in range(len(model.links)))
     smp = (prob if need == disc.steps else problem_for(model, disc.with_steps(need))).samples(z)
     E = prob.end_quantities(z, prob.end_states(z))
+    if len(model.links) > TENSION_SHORTCUT_LINKS and _in_tension(model, prob, smp, E):
+        # a positive semi-definite Hessian on a regular (converged) system: stable, no eigenproblem
+        return StabilityInfo(0, math.nan, False, max(ln.ei / ln.ell**2 for ln in model.links if not ln.rigid)
+                             if any(not ln.rigid for ln in model.links) else 1.0, 0)
     blocks = []  # per link: (H, Mass, closure rows (2, size), end variable offsets)
     scale = 0.0
     for ln in model.links:
@@ -340,19 +366,13 @@ def _inertia(S: np.ndarray, tol: float) -> tuple[int, int]:
     if S.shape[0] == 0:
         return 0, 0
     _, D, _ = scipy.linalg.ldl(S, check_finite=False)
-    neg = zero = 0
-    k = 0
-    n = D.shape[0]
-    while k < n:
-        if k + 1 < n and D[k + 1, k] != 0.0:
-            ev = np.linalg.eigvalsh(D[k:k + 2, k:k + 2])
-            k += 2
-        else:
-            ev = np.array([D[k, k]])
-            k += 1
-        neg += int(np.count_nonzero(ev < -tol))
-        zero += int(np.count_nonzero(np.abs(ev) <= tol))
-    return neg, zero
+    d = np.diag(D).copy()
+    off = np.diag(D, -1)
+    first = np.flatnonzero(off != 0.0)  # 2x2 blocks start here (Bunch-Kaufman never chains them)
+    a, b, c = d[first], off[first], d[first + 1]
+    mid, rad = 0.5 * (a + c), np.sqrt(0.25 * (a - c) ** 2 + b * b)
+    d[first], d[first + 1] = mid - rad, mid + rad  # the blocks' eigenvalues
+    return int(np.count_nonzero(d < -tol)), int(np.count_nonzero(np.abs(d) <= tol))
 
 
 def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo:
@@ -367,12 +387,13 @@ def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo:
     interior variables) is not computed here (``nan``)."""
     index: dict[tuple[int, str], int] = {}
     bvars: list[list[int]] = []  # per link: local indices of its end variables
+    nb = 0
     for k, b in enumerate(blocks):
         local = sorted(set(b[3].values()))
         bvars.append(local)
         for slot, li in b[3].items():
-            index[(k, slot)] = sum(len(x) for x in bvars[:-1]) + local.index(li)
-    nb = sum(len(x) for x in bvars)
+            index[(k, slot)] = nb + local.index(li)
+        nb += len(local)
     T, nfree = _kinematic_basis(kin, index, nb)
     nl = len(blocks)
     G = np.zeros((nfree + 2 * nl, nfree + 2 * nl))
@@ -381,7 +402,9 @@ def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo:
     tol = 1e-12 * scale
     for k, (Hk, _, Ck, _) in enumerate(blocks):
         Bi = np.array(bvars[k], dtype=int)
-        interior = np.setdiff1d(np.arange(Hk.shape[0]), Bi)
+        keep = np.ones(Hk.shape[0], dtype=bool)
+        keep[Bi] = False
+        interior = np.flatnonzero(keep)
         nbk = Bi.size
         S = np.zeros((nbk + 2, nbk + 2))
         S[:nbk, :nbk] = Hk[np.ix_(Bi, Bi)]
@@ -398,11 +421,13 @@ def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo:
             S -= R.T @ X
         Tk = T[off: off + nbk]
         off += nbk
-        mu = slice(nfree + 2 * k, nfree + 2 * k + 2)
-        G[:nfree, :nfree] += Tk.T @ S[:nbk, :nbk] @ Tk
-        G[:nfree, mu] += Tk.T @ S[:nbk, nbk:]
-        G[mu, :nfree] += S[nbk:, :nbk] @ Tk
-        G[mu, mu] += S[nbk:, nbk:]
+        cols = np.flatnonzero(np.any(Tk != 0.0, axis=0))  # the few free variables this link's ends use
+        Tc = Tk[:, cols]
+        mu = np.arange(nfree + 2 * k, nfree + 2 * k + 2)
+        G[np.ix_(cols, cols)] += Tc.T @ S[:nbk, :nbk] @ Tc
+        G[np.ix_(cols, mu)] += Tc.T @ S[:nbk, nbk:]
+        G[np.ix_(mu, cols)] += S[nbk:, :nbk] @ Tc
+        G[np.ix_(mu, mu)] += S[nbk:, nbk:]
     neg_g, zero = _inertia(0.5 * (G + G.T), tol)
     neg = neg_interior + neg_g - 2 * nl
     return StabilityInfo(max(neg, 0), math.nan, zero > 0 and neg <= 0, scale, int(sum(b[0].shape[0] for b in blocks)))

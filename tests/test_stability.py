@@ -148,3 +148,26 @@ def test_condensed_and_dense_agree_on_a_chain_and_a_ladder(monkeypatch):
             condensed = assess_stability(model, prob, res._state.z)
             monkeypatch.setattr(stability, "DENSE_STABILITY_VARIABLES", 10**9)
             assert condensed.negative_modes == dense.negative_modes, (f, spec["links"][0]["id"])
+
+
+def test_tension_shortcut_agrees_with_the_full_test(monkeypatch):
+    # above TENSION_SHORTCUT_LINKS links a mechanism without compression is stable at once; the full
+    # (condensed) count must agree on such a chain, and a compressed chain must not take the shortcut
+    import solver._stability as stability
+
+    n = 16
+    def chain(Fx: float, Fy: float) -> dict:
+        return {"joints": [{"id": "J0", "x": 0.0, "y": 0.0, "ground": "fixed"}]
+                + [{"id": f"J{i}", "x": i / n, "y": 0.0} for i in range(1, n + 1)],
+                "links": [{"id": f"L{i}", "start": f"J{i}", "end": f"J{i + 1}", "EI": 1.0} for i in range(n)],
+                "loads": [{"joint": f"J{n}", "Fx": Fx, "Fy": Fy}], "solver": {"stable_path": False}}
+    for Fx, Fy, want in ((1.0, 0.5, 0), (-3.0 * P_CANTILEVER, 0.0, 1)):
+        spec = chain(Fx, Fy)
+        res = solve(spec)
+        model, _ = cached_model(spec)
+        prob = problem_for(model, res._state.disc)
+        quick = assess_stability(model, prob, res._state.z)
+        monkeypatch.setattr(stability, "TENSION_SHORTCUT_LINKS", 10**9)
+        full = assess_stability(model, prob, res._state.z)
+        monkeypatch.setattr(stability, "TENSION_SHORTCUT_LINKS", 6)
+        assert quick.negative_modes == full.negative_modes == want
