@@ -376,7 +376,7 @@ def opensees_available() -> bool:
     return True
 
 
-def _opensees_build(ops, spec: dict, n: int, steps: int, timoshenko: bool) -> dict:
+def _opensees_build(ops, spec: dict, n: int, steps: int, timoshenko: bool, ea_length: float | None = None) -> dict:
     """Pose ``spec`` to OpenSees (after ``wipe``); return the joint -> (node, has rotation) map."""
     ops.wipe()
     ops.model("basic", "-ndm", 2, "-ndf", 3)
@@ -393,7 +393,7 @@ def _opensees_build(ops, spec: dict, n: int, steps: int, timoshenko: bool) -> di
         pts = link_polyline(lk, pos[lk["start"]], pos[lk["end"]], n)
         L = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
         ei = OPENSEES_RIGID * ei_max if lk.get("rigid") else _link_ei(lk)
-        ea = OPENSEES_EA * (ei_max if lk.get("rigid") else ei) / L**2
+        ea = OPENSEES_EA * (ei_max if lk.get("rigid") else ei) / (ea_length or L) ** 2
         ends = []
         for jid in (lk["start"], lk["end"]):
             if jtype[jid] == "revolute" and jid in pinned:   # pin: own node per further link end, tied in x, y
@@ -457,13 +457,16 @@ def _opensees_build(ops, spec: dict, n: int, steps: int, timoshenko: bool) -> di
 
 
 def opensees_solve(spec: dict, elements_per_link: int, *, steps: int | None = None, max_steps: int = 256,
-                   timoshenko: bool = False) -> dict:
+                   timoshenko: bool = False, ea_length: float | None = None) -> dict:
     """Solve a cmech spec with OpenSees: 2-D ``elasticBeamColumn`` elements with a ``Corotational`` geomTransf
     (``timoshenko=True``: ``forceBeamColumn`` with an elastic shear-flexible section, ``Corotational``), curved
     links as polylines (``link_polyline``), ``EA = OPENSEES_EA EI / L^2`` (inextensible), clamped joints as
     shared nodes, pins as ``equalDOF`` on x and y, ``LoadControl`` in ``steps`` equal steps, Newton,
     ``NormDispIncr`` 1e-12 (times the model size when above 1).  ``steps=None``: 1 step, doubled on failure up
-    to ``max_steps`` (every attempt rebuilds the model from ``wipe``).
+    to ``max_steps`` (every attempt rebuilds the model from ``wipe``).  ``ea_length``: the length L in
+    ``EA = OPENSEES_EA EI / L^2`` of every link (default: each link's own length; a chain of many short links
+    whose axial forces stay small converges better with the length of the whole chain, as its per-link EA
+    makes the stiffness matrix too ill-conditioned for the 1e-12 displacement test).
 
     Returns
     -------
@@ -481,7 +484,7 @@ def opensees_solve(spec: dict, elements_per_link: int, *, steps: int | None = No
     attempts, reached, iterations = 0, 0.0, 0
     for s in tries:
         attempts += 1
-        nodes = _opensees_build(ops, spec, int(elements_per_link), s, timoshenko)
+        nodes = _opensees_build(ops, spec, int(elements_per_link), s, timoshenko, ea_length)
         ok = 0
         for _ in range(s):
             ok = ops.analyze(1)
