@@ -528,10 +528,11 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     if notes:
         message = f"{message}; {'; '.join(notes)}"
     if r.converged and stab is not None and not stab.stable:
+        low = (f", lowest eigenvalue {stab.lowest * model.F_ref / model.units.force:.4g} {model.spec.units.force}"
+               if math.isfinite(stab.lowest) else "")
         message += (f"; the equilibrium is {'critical (neutral)' if stab.critical else 'unstable'}: "
                     f"{stab.negative_modes} negative mode{'s' if stab.negative_modes != 1 else ''} of the reduced "
-                    f"Hessian, lowest eigenvalue {stab.lowest * model.F_ref / model.units.force:.4g} "
-                    f"{model.spec.units.force}")
+                    f"Hessian{low}")
     result = build_result(model, prob, z_answer, r.converged, message, r.residual, reasons,
                           time.perf_counter() - t0, method.name, tol, estimate, run.iterations, run.load_steps,
                           loads, E_answer, stab)
