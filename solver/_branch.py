@@ -226,7 +226,6 @@ def _locate(run, prob: Problem, za: np.ndarray, lam_a: float, ta: np.ndarray, zb
     """The critical point between a stable ``(za, lam_a)`` and an unstable ``(zb, lam_b)`` on one branch:
     regula falsi (Illinois) on ``tau(lam)``, each point a Newton solve from the tangent predictor."""
     w = run.loads
-    lam_a_in = lam_a
 
     def point(lam: float, guess: np.ndarray) -> tuple[np.ndarray, float] | None:
         r = run.newton(prob, guess, lam, CONT_MAX_ITER, res_tol=res_tol)
@@ -248,7 +247,7 @@ def _locate(run, prob: Problem, za: np.ndarray, lam_a: float, ta: np.ndarray, zb
         if pn is None:
             break
         if pn[1] * pb[1] <= 0.0:
-            lam_a, pa, za, lam_a_in = lam_b, pb, pb[0], lam_b
+            lam_a, pa, za = lam_b, pb, pb[0]
             lam_b, pb = lam_b + ahead, pn
             break
         if abs(pn[1]) > abs(pb[1]):
@@ -259,8 +258,8 @@ def _locate(run, prob: Problem, za: np.ndarray, lam_a: float, ta: np.ndarray, zb
         if pa is None or pb is None or pa[1] * pb[1] <= 0.0 or lam_a <= 0.0:
             break
         back *= 2.0
-        lam_a = max(0.0, lam_a - back)
-        za = za + (lam_a - lam_a_in) * ta
+        lam_prev, lam_a = lam_a, max(0.0, lam_a - back)
+        za = za + (lam_a - lam_prev) * ta  # the tangent predictor from the last corrected point
         pa = point(lam_a, za)
         if pa is not None:
             za = pa[0]

@@ -106,6 +106,9 @@ def iterate(method: Method, system: System, z0: np.ndarray, tol: float, max_iter
     min_damping : float
         Smallest step fraction the line search tries before giving up.
     """
+    n = system.asm[12].shape[0] + (1 if system.border[0] else 0)  # (J0 of the assembly, plus the border)
+    if z0.shape != (n,):
+        raise ValueError(f"a start of {z0.shape} unknowns for a system of {n}: a state of another discretization")
     if bounds is None:
         bounds = unbounded(z0.size)
     y, status, its, res, full, J, y1_start, y1 = run_iteration(

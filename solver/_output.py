@@ -174,7 +174,7 @@ def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, me
     fields = LinkFields(model, prob, z, E)
     links_out = [
         {"id": ln.id, "model": "thesis-shear" if disc.shear[ln.index] > 0 else (
-            reissner_name(disc.compliance(ln.index)) if disc.strain else st.link_models[ln.index]),
+            reissner_name(disc.compliance(ln.index)) if any(disc.compliance(ln.index)) else st.link_models[ln.index]),
          "reason": reasons[ln.index], "h": hv[ln.index][0], "v": hv[ln.index][1], "length": ln.geom.length / lu,
          "segments": disc.segments[ln.index], "steps": disc.steps[ln.index],
          "undeformed": st.undeformed[ln.index], "source": (fields, ln.index)}

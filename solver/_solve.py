@@ -480,6 +480,16 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 disc = disc.with_strain(tuple(strain))
                 prob = problem_for(model, disc)
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
+                stab = None  # (the elastica's test does not hold for the new model)
+                if r.converged and check_stability and opts.stable_path:
+                    stab = assess_stability(model, prob, r.z)
+                    if stab is not None and stab.negative_modes > 0:
+                        # shear or axial strain lower the critical load (Haringx): the stable path again
+                        path = follow_stable_path(run, prob, run.zero_state(prob)[0])
+                        notes = notes + path.notes
+                        if path.result.converged:
+                            r = run.newton(prob, path.result.z, 1.0, run.max_iter)
+                            first_check, stab = None, None
     E_answer: np.ndarray | None = None  # with z_answer: the extrapolated answer
     z_answer = r.z
     if r.converged and opts.steps is None and warm is None:

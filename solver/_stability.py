@@ -26,7 +26,8 @@ points per element, ``dgamma`` at the Gauss points), ``psi`` at the Gauss points
 cubic Hermite interpolation between step nodes of the solution (``dpsi/du = eta' + L m / EI``), on a
 grid of at least :data:`SAMPLES_PER_LINK` nodes per link (the link fields' grid, so the problem is shared).
 With ``Z`` an orthonormal basis of ``ker C`` the reduced matrices are
-``A = Z^T H Z`` and ``B = Z^T Mass Z`` (``Mass`` the ``int dpsi^2 ds`` metric; the
+``A = Z^T H Z`` and ``B = Z^T Mass Z`` (``Mass`` the ``int dpsi^2 ds`` metric, plus
+``int deps^2 + dgamma^2 ds`` of the strain fields of the shear and Reissner models; the
 count of negative eigenvalues does not depend on the metric, Sylvester), and the
 reported ``lowest`` eigenvalue solves ``A x = mu B x``: in force units, it is
 ``min d^2 Pi / int dpsi^2 ds`` (a straight cantilever column under an axial load
@@ -61,6 +62,7 @@ MIN_ELEMENTS, MAX_ELEMENTS = 8, 48  # quadratic elements per compliant link
 TURN_PER_ELEMENT = 0.25  # rad of turning of the solution per element (at most)
 WAVES_PER_ELEMENT = 0.2  # L sqrt(|force| / EI) per element (at most)
 DENSE_STABILITY_VARIABLES = 300  # the dense null space and eigenproblem up to this size; condensed beyond
+DENSE_FALLBACK_VARIABLES = 4000  # ... and beyond, where the condensation does not apply, up to this size
 TENSION_SHORTCUT_LINKS = 6  # above this many links, a mechanism without compression skips the eigenproblem
 SAMPLES_PER_LINK = 33  # step nodes per link (at least) for psi: the link fields' grid (solver._output.MIN_SAMPLES)
 _GAUSS_X = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
@@ -282,7 +284,11 @@ def assess_stability(model: Model, prob: Problem, z: np.ndarray) -> StabilityInf
     kin = _kinematic_rows(model)
     if nq <= DENSE_STABILITY_VARIABLES:
         return _dense(blocks, kin, scale)
-    return _condensed(blocks, kin, scale)
+    condensed = _condensed(blocks, kin, scale)
+    if condensed is None:  # the condensation's assumptions fail: the dense test, where affordable
+        return _dense(blocks, kin, scale) if nq <= DENSE_FALLBACK_VARIABLES else StabilityInfo(
+            0, math.nan, True, scale, nq)
+    return condensed
 
 
 def _dense(blocks: list, kin: list, scale: float) -> StabilityInfo:
@@ -375,7 +381,7 @@ def _inertia(S: np.ndarray, tol: float) -> tuple[int, int]:
     return int(np.count_nonzero(d < -tol)), int(np.count_nonzero(np.abs(d) <= tol))
 
 
-def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo:
+def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo | None:
     """The inertia of large problems without the dense null space.
 
     Per link, the interior variables (the inner nodes' ``dpsi`` and ``dgamma``) are condensed onto the
@@ -414,7 +420,7 @@ def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo:
             HII = Hk[np.ix_(interior, interior)]
             ev, vec = np.linalg.eigh(HII)
             if np.min(np.abs(ev)) <= 1e-10 * max(float(np.max(np.abs(ev))), scale):
-                return StabilityInfo(0, math.nan, True, scale, int(sum(b[0].shape[0] for b in blocks)))
+                return None  # a link's interior (ends held) is singular: no Schur complement
             neg_interior += int(np.count_nonzero(ev < 0.0))
             R = np.concatenate([Hk[np.ix_(interior, Bi)], Ck[:, interior].T], axis=1)
             X = vec @ ((vec.T @ R) / ev[:, None])
@@ -430,4 +436,6 @@ def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo:
         G[np.ix_(mu, mu)] += S[nbk:, nbk:]
     neg_g, zero = _inertia(0.5 * (G + G.T), tol)
     neg = neg_interior + neg_g - 2 * nl
-    return StabilityInfo(max(neg, 0), math.nan, zero > 0 and neg <= 0, scale, int(sum(b[0].shape[0] for b in blocks)))
+    if neg < 0 or zero > 0:
+        return None  # closure rows not independent on the admissible space (Gould's count does not hold)
+    return StabilityInfo(neg, math.nan, False, scale, int(sum(b[0].shape[0] for b in blocks)))

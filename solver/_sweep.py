@@ -117,11 +117,11 @@ def _with_load(spec: Spec, load: int | None, joint: str | None, fieldname: str, 
     else:
         if joint is None:
             raise SpecError([("joint", "give the load index or the joint whose load is swept")])
-        for k, ld in enumerate(loads):
-            if ld.joint == joint:
-                loads[k] = ld.model_copy(update={fieldname: value})
-                load = k
-                break
+        at = [k for k, ld in enumerate(loads) if ld.joint == joint]
+        have = [k for k in at if getattr(loads[k], fieldname) is not None]  # the entry that gives the field
+        if have or at:
+            load = (have or at)[0]
+            loads[load] = loads[load].model_copy(update={fieldname: value})
         else:
             loads.append(Load.model_validate({"joint": joint, fieldname: value}))
             load = len(loads) - 1
@@ -189,6 +189,7 @@ def iter_sweep(plan: SweepPlan) -> Iterator[Result]:
     last converged frame; a frame that turns unstable after stable ones is solved
     again cold, which follows the stable path (branch switching at bifurcations)."""
     z_prev = problem_for(plan.model, plan.state.disc).initial_guess()
+    disc_prev = plan.state.disc  # of z_prev (a cold re-solve may pick another discretization)
     history: list[tuple[float, np.ndarray]] = []  # the last two converged frames: secant predictor
     stable_before = True
     for val in plan.values:
@@ -198,14 +199,14 @@ def iter_sweep(plan: SweepPlan) -> Iterator[Result]:
         if len(history) == 2 and history[1][0] != history[0][0]:
             (v0, z0), (v1, z1) = history
             z_pred = z1 + (z1 - z0) * ((val - v1) / (v1 - v0))
-            fr = solve_model(plan.model, warm=SolveState(z_pred, plan.state.disc, plan.state.reasons), loads=loads)
+            fr = solve_model(plan.model, warm=SolveState(z_pred, disc_prev, plan.state.reasons), loads=loads)
             if fr.converged:
                 # the continuation's branch guard: the corrector must not travel further than the predictor
-                jump, limit = corrector_gap(problem_for(plan.model, plan.state.disc), z1, z_pred, fr._state.z)
+                jump, limit = corrector_gap(problem_for(plan.model, disc_prev), z1, z_pred, fr._state.z)
                 if jump > limit:
                     fr = None
         if fr is None or not fr.converged:  # no predictor yet, or it overshot: from the last frame
-            fr = solve_model(plan.model, warm=SolveState(z_prev, plan.state.disc, plan.state.reasons), loads=loads)
+            fr = solve_model(plan.model, warm=SolveState(z_prev, disc_prev, plan.state.reasons), loads=loads)
         if fr.converged and fr.stability is not None and not fr.stability.stable and stable_before:
             # the warm start followed a branch that lost stability (past a bifurcation): a cold solve
             # traces this load on the stable path from the unloaded state and switches branches
@@ -216,7 +217,9 @@ def iter_sweep(plan: SweepPlan) -> Iterator[Result]:
         if fr.converged and fr.stability is not None:
             stable_before = fr.stability.stable
         if fr.converged:
-            z_prev = fr._state.z
+            if fr._state.disc != disc_prev:
+                history = []  # (a secant across two discretizations mixes unknown layouts)
+            z_prev, disc_prev = fr._state.z, fr._state.disc
             history = (history + [(float(val), z_prev)])[-2:]
         yield fr
 

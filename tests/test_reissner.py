@@ -174,3 +174,25 @@ def test_fuzzed_reissner_cantilevers_match_solve_bvp(EA, GA, Fx, Fy):
     assert res.converged, res.message
     x, y = _bvp_tip(1.0, EA, GA, Fx, Fy)
     assert math.hypot(res.joint("B").x - x, res.joint("B").y - y) <= 1e-7
+
+
+def test_auto_reissner_between_haringx_and_euler_is_stable():
+    # EI = 1, GA = 3: Haringx's load 1.61 < P = 2 < Euler's 2.47. The elastica is stable there, the
+    # Reissner column is not: auto must test (and follow the stable path of) the model it answers with
+    spec = cantilever(EI=1.0, GA=3.0, Fx=-2.0, Fy=2e-3, model="auto", tol=1e-9)
+    res = solve(spec)
+    assert res.converged and res.links[0].model == "reissner", res.message
+    assert res.stability.stable, res.message
+    assert res.joint("B").dy > 0.5  # buckled towards the lateral load
+    explicit = solve({**spec, "solver": {"tol": 1e-9, "model": "reissner"}})
+    assert res.joint("B").dy == pytest.approx(explicit.joint("B").dy, abs=1e-7)
+
+
+def test_rigid_links_keep_their_name_beside_reissner_links():
+    spec = {"joints": [{"id": "A", "x": 0.0, "y": 0.0, "ground": "fixed"}, {"id": "M", "x": 1.0, "y": 0.0},
+                       {"id": "T", "x": 2.0, "y": 0.0}],
+            "links": [{"id": "F", "start": "A", "end": "M", "EI": 1.0, "EA": 50.0},
+                      {"id": "R", "start": "M", "end": "T", "EI": 1.0, "rigid": True}],
+            "loads": [{"joint": "T", "Fx": 1.0, "Fy": 0.1}], "solver": {"model": "extensible"}}
+    res = solve(spec)
+    assert [ln.model for ln in res.links] == ["extensible", "rigid"]

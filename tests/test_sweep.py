@@ -40,3 +40,30 @@ def test_bad_sweep_arguments():
         sweep(cantilever(), field="Fz", stop=1.0, steps=5)
     with pytest.raises(SpecError, match="out of range"):
         sweep(cantilever(), field="Fy", stop=1.0, steps=5, load=3)
+
+
+def test_sweep_through_buckling_changes_discretization_safely():
+    # frames past the Euler load are solved again cold (the stable path), on a discretization of their
+    # own; the next frames warm-start from those states (issue 9 review: a wrong-sized warm start)
+    import math
+
+    from specs import cantilever
+
+    P_E = math.pi**2 / 4
+    res = sweep(cantilever(P=0.0, alpha=math.pi), field="Fx", start=0.0, stop=-20 * P_E, steps=6)
+    assert res.converged and all(fr.stability.stable for fr in res.frames)
+
+
+def test_sweep_by_joint_changes_the_entry_with_the_field():
+    from specs import cantilever
+
+    spec = cantilever(P=0.0)
+    spec["loads"] = [{"joint": "J2", "Fx": -0.1}, {"joint": "J2", "Fy": 0.5}]
+    res = sweep(spec, joint="J2", field="Fy", start=0.0, stop=1.0, steps=3)
+    # the swept value replaces the Fy entry (0.5), it is not added to it
+    single = solve({**spec, "loads": [{"joint": "J2", "Fx": -0.1, "Fy": 1.0}]})
+    assert res.frames[-1].joint("J2").dy == pytest.approx(single.joint("J2").dy, abs=1e-10)
+    # a prescribed motion in the second entry: swept there (a new value in the first would be a second dy)
+    spec["loads"] = [{"joint": "J2", "Fx": -0.1}, {"joint": "J2", "dy": 0.05}]
+    res = sweep(spec, joint="J2", field="dy", start=0.0, stop=0.2, steps=3)
+    assert res.converged and res.frames[-1].joint("J2").dy == pytest.approx(0.2, abs=1e-12)
