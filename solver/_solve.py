@@ -439,7 +439,9 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 # the continuation landed on an unstable equilibrium: re-trace the load on the stable path
                 run.load_steps = 0  # (the steps of the stable re-trace count)
                 path = follow_stable_path(run, prob, run.zero_state(prob)[0])
-                notes = path.notes
+                notes = [f"the load continuation reached an unstable equilibrium ({stab.negative_modes} negative "
+                         f"mode{'s' if stab.negative_modes != 1 else ''}): the load was re-traced on the stable "
+                         f"path ({run.load_steps} load steps)"] + path.notes
                 if path.result.converged:
                     r = run.newton(prob, path.result.z, 1.0, run.max_iter)
                     first_check, stab = None, None  # (both belonged to the unstable state)
@@ -486,7 +488,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                     if stab is not None and stab.negative_modes > 0:
                         # shear or axial strain lower the critical load (Haringx): the stable path again
                         path = follow_stable_path(run, prob, run.zero_state(prob)[0])
-                        notes = notes + path.notes
+                        notes = notes + ["with axial strain / shear on, the equilibrium was unstable: the load "
+                                         "was re-traced on the stable path"] + path.notes
                         if path.result.converged:
                             r = run.newton(prob, path.result.z, 1.0, run.max_iter)
                             first_check, stab = None, None
