@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from ._newton import CONVERGED, ROUNDING, TIME_LIMIT, run_iteration
-from ._shooting import _all_flows, grown_ok, maxabs, maxabs_masked, step_doubling
+from ._shooting import _all_flows, grown_ok, maxabs, maxabs_masked, solve_system, step_doubling
 
 __all__ = ["run_continuation", "gap", "angle_jump", "DIRECT_RATE", "CONT_MAX_ITER", "CONT_MIN_DAMPING",
            "CORRECTOR_MAX", "CORRECTOR_RATIO", "PRED_TURN_MAX", "MIN_DLAM", "MAX_CONT_ATTEMPTS", "FAST_STEP_ITERS",
@@ -68,12 +68,12 @@ def gap(y1_prev, y1_pred, y1_new, z_prev, z_pred, z_new, mask):  # pragma: no co
 
 
 @njit(cache=True, nogil=True)
-def _tangent(J, rhs):  # pragma: no cover - compiled
+def _tangent(J, rhs, band):  # pragma: no cover - compiled
     """``J^-1 rhs`` and whether it exists (False: singular or grown beyond the growth check)."""
     if J.shape[0] == 0:
         return rhs, False
     try:
-        t = np.linalg.solve(J, rhs)
+        t = solve_system(J, rhs, band)
     except Exception:  # noqa: BLE001 - numba raises a generic error for singular matrices
         return rhs, False
     return t, grown_ok(t, rhs)
@@ -172,7 +172,7 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
                 t = (yn - z) / (target - lam)  # large systems: the secant, not another dense factorization
                 have_t = True
             elif target < 1.0:
-                t, have_t = _tangent(Jn, rhs_unit)
+                t, have_t = _tangent(Jn, rhs_unit, asm[16])
             lam, z, y1, J = target, yn, y1n, Jn
             load_steps += 1
             if its <= FAST_STEP_ITERS and jump <= 0.5 * limit:

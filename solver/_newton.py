@@ -27,7 +27,7 @@ import time
 import numpy as np
 from numba import njit, objmode
 
-from ._shooting import _all_flows, _assemble, grown_ok, maxabs, maxabs_masked
+from ._shooting import _all_flows, _assemble, grown_ok, maxabs, maxabs_masked, solve_system
 
 __all__ = ["CORRECTIONS", "SEARCHES", "STATUS_MESSAGES", "run_iteration", "bvls", "evaluate"]
 
@@ -183,13 +183,14 @@ def bvls(A, b, lb, ub):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _correction(kind, J, G, y, lb, ub):  # pragma: no cover - compiled
-    """Correction ``dy`` and whether it is usable (False: singular ``J``)."""
+def _correction(kind, J, G, y, lb, ub, band):  # pragma: no cover - compiled
+    """Correction ``dy`` and whether it is usable (False: singular ``J``); ``band`` the problem's band
+    layout (:func:`solver._shooting.solve_system`)."""
     n = y.shape[0]
     dy = np.zeros(n)
     if kind == 0:
         try:
-            dy = np.linalg.solve(J, -G)
+            dy = solve_system(J, -G, band)
         except Exception:  # noqa: BLE001 - numba raises a generic error for singular matrices
             return dy, False
         return dy, grown_ok(dy, G)
@@ -239,7 +240,7 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
             return y, CONVERGED, it - 1, res, full, J, y1_start, y1
         if t_end < np.inf and _now() > t_end:
             return y, TIME_LIMIT, it - 1, res, False, J, y1_start, y1
-        dy, usable = _correction(kind, J, G, y, lb, ub)
+        dy, usable = _correction(kind, J, G, y, lb, ub, asm[16])
         if not usable:
             return y, SINGULAR, it - 1, res, False, J, y1_start, y1
         big = maxabs_masked(dy, angle_mask)

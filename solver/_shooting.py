@@ -19,11 +19,14 @@ coefficients of the link's start, end and force quantities)::
     match [     0       -A_1        I        -P_1          0 ]
 
 GCM rows couple links only through joints, so ``J`` is sparse with dense
-4x4 blocks.  The compiled Newton iteration (:mod:`solver._newton`) factors it
-densely (LAPACK via numba): cheapest up to a few hundred unknowns, but O(n^3)
-beyond; :func:`solve_linear` (tangents, arc-length predictors) switches to
-sparse LU above :data:`DENSE_LIMIT`.  A block-banded factorization inside the
-compiled iteration would serve very large mechanisms (not done).
+4x4 blocks.  The compiled Newton iteration (:mod:`solver._newton`), the
+continuation's tangents and the step-doubling check factor it densely (LAPACK
+via numba) below :data:`BANDED_MIN` unknowns, and above it, when a reverse
+Cuthill-McKee ordering of its pattern (computed once per problem) makes it
+narrow, by a compiled banded LU with partial pivoting (:func:`solve_system`):
+O(n b^2) for a band b, linear in the links of a chain or a ladder.
+:func:`solve_linear` (Python-side tangents, arc-length predictors) switches to
+sparse LU above :data:`DENSE_LIMIT`.
 
 Compiled evaluation (numba; argument tuples built once per problem)::
 
@@ -42,6 +45,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg
 import scipy.sparse
+import scipy.sparse.csgraph
 import scipy.sparse.linalg
 from numba import njit
 
@@ -322,12 +326,13 @@ class Problem:
         end_rows = np.full((self.nl, max((len(r) for r in rows), default=0)), -1, dtype=np.int64)
         for i, r in enumerate(rows):
             end_rows[i, : len(r)] = r
+        self.band = _band_layout(J0, end_rows, self.end_cols, self.match_rows, match_cols)
         self._asm_args = (np.ascontiguousarray(m.BE), np.ascontiguousarray(m.BX), np.asarray(m.c, dtype=float),
                           np.int64(self.nl), np.int64(self.nu), self.link_cols.astype(np.int64),
                           self.link_hv.astype(np.int64), self.last_seg.astype(np.int64),
                           self.match_segs.astype(np.int64), self.match_next.astype(np.int64),
                           self.match_rows.astype(np.int64), match_cols.astype(np.int64), J0, B_end, end_rows,
-                          self.end_cols.astype(np.int64))
+                          self.end_cols.astype(np.int64), self.band)
         tab = self.disc.tableau
         gn, gw = gauss_rule(DEFAULT_GAUSS_POINTS if tab.series else 1)
         curv = np.ascontiguousarray(self.aux[:, 0, 0, 0]) if len(self.el) else np.zeros(0)
@@ -629,7 +634,7 @@ def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps
 
 @njit(cache=True, nogil=True)
 def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_seg, match_segs, match_next,
-              match_rows, match_cols, J0, B_end, end_rows, end_cols):  # pragma: no cover - compiled
+              match_rows, match_cols, J0, B_end, end_rows, end_cols, band):  # pragma: no cover - compiled
     """Residual ``G`` (n,) and, when ``jac``, Jacobian ``J`` (n, n); see the block
     structure in the module docstring.  ``load`` is ``lam B_L w`` (nr,)."""
     n = z.shape[0]
@@ -744,7 +749,7 @@ def step_doubling(z, y1c, J, load, flow, asm, flow_fine, asm_fine):  # pragma: n
     rhs[:, 0] = -G
     rhs[:, 1] = -Gc
     try:
-        dz = np.linalg.solve(J, rhs)
+        dz = solve_system2(J, rhs, asm[16])
     except Exception:  # noqa: BLE001 - numba raises a generic error for singular matrices
         return failed
     zf = z + dz[:, 0]
@@ -757,6 +762,115 @@ def step_doubling(z, y1c, J, load, flow, asm, flow_fine, asm_fine):  # pragma: n
     Ef = _end_quantities(zf, y1ff, asm_fine)
     Gf, _ = _assemble(zf, y1ff, Sff, load, False, *asm_fine)
     return max(end_change(Ec, Ef), maxabs(G)), zf, maxabs(Gf), Ec, Ef, zc
+
+
+BANDED_MIN = 150          # unknowns from which the shooting system is factored as a band (when narrow)
+BANDED_MAX_WIDTH = 1 / 6  # ... of lower + upper bandwidth at most this fraction of the unknowns
+
+
+def _band_layout(J0: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray, match_rows: np.ndarray,
+                 match_cols: np.ndarray) -> tuple:
+    """``(use, perm, kl, ku)``: a reverse Cuthill-McKee ordering of the shooting Jacobian's pattern
+    (the constant part ``J0``, the link-end blocks and the matching blocks) and its lower and upper
+    bandwidths under it; ``use`` when the system is large and the band narrow (see :func:`solve_system`)."""
+    n = J0.shape[0]
+    none = (False, np.arange(n, dtype=np.int64), np.int64(n), np.int64(n))
+    if n < BANDED_MIN:
+        return none
+    rows, cols = [np.nonzero(J0)[0]], [np.nonzero(J0)[1]]
+    for i in range(end_rows.shape[0]):
+        r = end_rows[i][end_rows[i] >= 0]
+        rows.append(np.repeat(r, end_cols.shape[1]))
+        cols.append(np.tile(end_cols[i], r.size))
+    for mm in range(match_rows.shape[0]):
+        rows.append(np.repeat(match_rows[mm], match_cols.shape[1]))
+        cols.append(np.tile(match_cols[mm], match_rows.shape[1]))
+    rows.append(np.arange(n))
+    cols.append(np.arange(n))
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    pattern = scipy.sparse.csr_matrix((np.ones(r.size), (r, c)), shape=(n, n))
+    perm = scipy.sparse.csgraph.reverse_cuthill_mckee((pattern + pattern.T).tocsr(), symmetric_mode=True)
+    inv = np.empty(n, dtype=np.int64)
+    inv[perm] = np.arange(n)
+    d = inv[r] - inv[c]  # row minus column position under the ordering
+    kl, ku = int(max(d.max(), 0)), int(max(-d.min(), 0))
+    return (bool(kl + ku <= BANDED_MAX_WIDTH * n), perm.astype(np.int64), np.int64(kl), np.int64(ku))
+
+
+@njit(cache=True, nogil=True)
+def _banded_solve(J, R, perm, kl, ku):  # pragma: no cover - compiled
+    """Solve ``J X = R`` (R (n, k)) by LU with partial pivoting of ``J`` reordered by ``perm``, working only
+    inside its band (lower ``kl``, upper ``ku``; pivoting widens the upper part to ``kl + ku``): O(n kl (kl +
+    ku)) instead of O(n^3).  Raises ``ValueError`` on a zero pivot (a singular ``J``)."""
+    n = J.shape[0]
+    k_rhs = R.shape[1]
+    A = np.empty((n, n))
+    B = np.empty((n, k_rhs))
+    for i in range(n):
+        pi = perm[i]
+        lo, hi = max(0, i - kl), min(n - 1, i + kl + ku)
+        for j in range(lo, hi + 1):
+            A[i, j] = J[pi, perm[j]]
+        for q in range(k_rhs):
+            B[i, q] = R[pi, q]
+    wide = kl + ku
+    for k in range(n):
+        imax = min(n - 1, k + kl)
+        jmax = min(n - 1, k + wide)
+        p = k
+        big = abs(A[k, k])
+        for i in range(k + 1, imax + 1):
+            if abs(A[i, k]) > big:
+                p, big = i, abs(A[i, k])
+        if big == 0.0 or big != big:
+            raise ValueError("singular matrix")
+        if p != k:
+            for j in range(k, jmax + 1):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+            for q in range(k_rhs):
+                B[k, q], B[p, q] = B[p, q], B[k, q]
+        piv = A[k, k]
+        for i in range(k + 1, imax + 1):
+            f = A[i, k] / piv
+            if f != 0.0:
+                for j in range(k + 1, jmax + 1):
+                    A[i, j] -= f * A[k, j]
+                for q in range(k_rhs):
+                    B[i, q] -= f * B[k, q]
+    X = np.empty((n, k_rhs))
+    for k in range(n - 1, -1, -1):
+        jmax = min(n - 1, k + wide)
+        for q in range(k_rhs):
+            acc = B[k, q]
+            for j in range(k + 1, jmax + 1):
+                acc -= A[k, j] * X[j, q]
+            X[k, q] = acc / A[k, k]
+    out = np.empty((n, k_rhs))
+    for i in range(n):
+        for q in range(k_rhs):
+            out[perm[i], q] = X[i, q]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def solve_system2(J, R, band):  # pragma: no cover - compiled
+    """``J^-1 R`` (R (n, k)): the banded factorization when the problem's layout ``band`` says so (and ``J`` is
+    the unbordered shooting Jacobian), else LAPACK's dense LU.  Raises on a singular ``J``."""
+    if band[0] and J.shape[0] == band[1].shape[0]:
+        return _banded_solve(J, R, band[1], band[2], band[3])
+    return np.linalg.solve(J, R)
+
+
+@njit(cache=True, nogil=True)
+def solve_system(J, rhs, band):  # pragma: no cover - compiled
+    """``J^-1 rhs`` for a vector ``rhs`` (n,); see :func:`solve_system2`."""
+    R = np.empty((rhs.shape[0], 1))
+    R[:, 0] = rhs
+    X = solve_system2(J, R, band)
+    out = np.empty(rhs.shape[0])
+    for i in range(rhs.shape[0]):
+        out[i] = X[i, 0]
+    return out
 
 
 def problem_for(model: Model, disc: Discretization) -> Problem:

@@ -57,3 +57,41 @@ def test_initial_guess_is_exact_at_zero_load():
     prob = Problem(model, disc)
     G, _, ok = prob.residual_jacobian(prob.initial_guess(), 0.0)
     assert ok and np.max(np.abs(G)) < 1e-13
+
+
+def test_banded_factorization_matches_dense_lu():
+    # the compiled banded LU (reverse Cuthill-McKee order, partial pivoting) against LAPACK on the shooting
+    # Jacobian of a long chain, and on random banded matrices that need pivoting
+    from solver import solve
+    from solver._shooting import _banded_solve, problem_for, solve_system
+    from solver._solve import cached_model
+
+    n_links = 40
+    spec = {"joints": [{"id": "J0", "x": 0.0, "y": 0.0, "ground": "fixed"}]
+            + [{"id": f"J{i}", "x": i / n_links, "y": 0.0} for i in range(1, n_links + 1)],
+            "links": [{"id": f"L{i}", "start": f"J{i}", "end": f"J{i + 1}", "EI": 1.0} for i in range(n_links)],
+            "loads": [{"joint": f"J{n_links}", "Fy": 1.0}]}
+    res = solve(spec)
+    model, _ = cached_model(spec)
+    prob = problem_for(model, res._state.disc)
+    assert prob.band[0], prob.band[2:]  # large and narrow: banded
+    _, J, _ = prob.residual_jacobian(res._state.z, 1.0)
+    rhs = np.random.default_rng(1).standard_normal(prob.n)
+    np.testing.assert_allclose(solve_system(J, rhs, prob.band), np.linalg.solve(J, rhs), rtol=1e-9, atol=1e-11)
+    rng = np.random.default_rng(2)
+    for n, kl, ku in ((30, 2, 3), (60, 5, 1), (45, 0, 4)):
+        A = np.zeros((n, n))
+        for i in range(n):
+            for j in range(max(0, i - kl), min(n, i + ku + 1)):
+                A[i, j] = rng.standard_normal()
+        if kl:
+            A[np.arange(n), np.arange(n)] *= 1e-3  # small diagonal: the pivots come from below
+        else:
+            A[np.arange(n), np.arange(n)] += 3.0  # (no rows below to pivot from: keep it well conditioned)
+        perm = rng.permutation(n)
+        Ap = A[np.argsort(perm)][:, np.argsort(perm)]  # scrambled so that perm restores the band
+        R = rng.standard_normal((n, 2))
+        X = _banded_solve(Ap, R, perm.astype(np.int64), np.int64(kl), np.int64(ku))
+        # backward stable like LAPACK's dense LU: a residual of the same order
+        dense = np.linalg.solve(Ap, R)
+        assert np.abs(Ap @ X - R).max() <= 100 * np.abs(Ap @ dense - R).max() + 1e-13
