@@ -50,6 +50,7 @@ import scipy.sparse.linalg
 from numba import njit
 
 from ._kernel import MODE_FORWARD, MODE_INVERSE, Tableau, _flow_segment, work_arrays
+from ._matching import maximum_bipartite_matching
 from ._model import N_E, Model
 from ._series import DEFAULT_GAUSS_POINTS, flow_segments_series, gauss_rule
 from ._shapes import gauss_legendre_panels
@@ -770,11 +771,12 @@ BANDED_MAX_WIDTH = 1 / 6  # ... of lower + upper bandwidth at most this fraction
 
 def _band_layout(J0: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray, match_rows: np.ndarray,
                  match_cols: np.ndarray) -> tuple:
-    """``(use, perm, kl, ku)``: a reverse Cuthill-McKee ordering of the shooting Jacobian's pattern
-    (the constant part ``J0``, the link-end blocks and the matching blocks) and its lower and upper
-    bandwidths under it; ``use`` when the system is large and the band narrow (see :func:`solve_system`)."""
+    """``(use, perm, rows, kl, ku)``: a reverse Cuthill-McKee ordering ``perm`` of the unknowns of the
+    shooting Jacobian's pattern (the constant part ``J0``, the link-end blocks and the matching blocks),
+    the equations ``rows`` in the matching order, and the lower and upper bandwidths of
+    ``J[rows][:, perm]``; ``use`` when the system is large and the band narrow (see :func:`solve_system`)."""
     n = J0.shape[0]
-    none = (False, np.arange(n, dtype=np.int64), np.int64(n), np.int64(n))
+    none = (False, np.arange(n, dtype=np.int64), np.arange(n, dtype=np.int64), np.int64(n), np.int64(n))
     if n < BANDED_MIN:
         return none
     rows, cols = [np.nonzero(J0)[0]], [np.nonzero(J0)[1]]
@@ -787,27 +789,40 @@ def _band_layout(J0: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray, mat
         cols.append(np.tile(match_cols[mm], match_rows.shape[1]))
     rows.append(np.arange(n))
     cols.append(np.arange(n))
-    r, c = np.concatenate(rows), np.concatenate(cols)
+    r, c = np.concatenate(rows[:-1]), np.concatenate(cols[:-1])
     pattern = scipy.sparse.csr_matrix((np.ones(r.size), (r, c)), shape=(n, n))
-    perm = scipy.sparse.csgraph.reverse_cuthill_mckee((pattern + pattern.T).tocsr(), symmetric_mode=True)
+    # pair every equation with an unknown it contains (a structural matching: a zero-free diagonal), so
+    # that equation and unknown are one node of the graph the ordering sees; the tables' own pairing of
+    # row i with unknown i is arbitrary and ties far-apart parts of a ladder together
+    match = maximum_bipartite_matching(pattern.indptr, pattern.indices, (n, n))
+    if np.any(match < 0):
+        return none
+    row_of = np.empty(n, dtype=np.int64)
+    row_of[match] = np.arange(n)  # the equation matched to each unknown
+    inv_row = np.empty(n, dtype=np.int64)
+    inv_row[row_of] = np.arange(n)  # equation -> the unknown (node) it is paired with
+    node_r = inv_row[r]
+    graph = scipy.sparse.csr_matrix((np.ones(r.size), (node_r, c)), shape=(n, n))
+    perm = scipy.sparse.csgraph.reverse_cuthill_mckee((graph + graph.T + scipy.sparse.eye(n)).tocsr(),
+                                                       symmetric_mode=True).astype(np.int64)
     inv = np.empty(n, dtype=np.int64)
     inv[perm] = np.arange(n)
-    d = inv[r] - inv[c]  # row minus column position under the ordering
+    d = inv[node_r] - inv[c]  # row minus column position under the ordering
     kl, ku = int(max(d.max(), 0)), int(max(-d.min(), 0))
-    return (bool(kl + ku <= BANDED_MAX_WIDTH * n), perm.astype(np.int64), np.int64(kl), np.int64(ku))
+    return (bool(kl + ku <= BANDED_MAX_WIDTH * n), perm, row_of[perm], np.int64(kl), np.int64(ku))
 
 
 @njit(cache=True, nogil=True)
-def _banded_solve(J, R, perm, kl, ku):  # pragma: no cover - compiled
-    """Solve ``J X = R`` (R (n, k)) by LU with partial pivoting of ``J`` reordered by ``perm``, working only
-    inside its band (lower ``kl``, upper ``ku``; pivoting widens the upper part to ``kl + ku``): O(n kl (kl +
-    ku)) instead of O(n^3).  Raises ``ValueError`` on a zero pivot (a singular ``J``)."""
+def _banded_solve(J, R, perm, rows, kl, ku):  # pragma: no cover - compiled
+    """Solve ``J X = R`` (R (n, k)) by LU with partial pivoting of ``J[rows][:, perm]``, working only inside
+    its band (lower ``kl``, upper ``ku``; pivoting widens the upper part to ``kl + ku``): O(n kl (kl + ku))
+    instead of O(n^3).  Raises ``ValueError`` on a zero pivot (a singular ``J``)."""
     n = J.shape[0]
     k_rhs = R.shape[1]
     A = np.empty((n, n))
     B = np.empty((n, k_rhs))
     for i in range(n):
-        pi = perm[i]
+        pi = rows[i]
         lo, hi = max(0, i - kl), min(n - 1, i + kl + ku)
         for j in range(lo, hi + 1):
             A[i, j] = J[pi, perm[j]]
@@ -857,7 +872,7 @@ def solve_system2(J, R, band):  # pragma: no cover - compiled
     """``J^-1 R`` (R (n, k)): the banded factorization when the problem's layout ``band`` says so (and ``J`` is
     the unbordered shooting Jacobian), else LAPACK's dense LU.  Raises on a singular ``J``."""
     if band[0] and J.shape[0] == band[1].shape[0]:
-        return _banded_solve(J, R, band[1], band[2], band[3])
+        return _banded_solve(J, R, band[1], band[2], band[3], band[4])
     return np.linalg.solve(J, R)
 
 

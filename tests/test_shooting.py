@@ -74,7 +74,7 @@ def test_banded_factorization_matches_dense_lu():
     res = solve(spec)
     model, _ = cached_model(spec)
     prob = problem_for(model, res._state.disc)
-    assert prob.band[0], prob.band[2:]  # large and narrow: banded
+    assert prob.band[0], prob.band[3:]  # large and narrow: banded
     _, J, _ = prob.residual_jacobian(res._state.z, 1.0)
     rhs = np.random.default_rng(1).standard_normal(prob.n)
     np.testing.assert_allclose(solve_system(J, rhs, prob.band), np.linalg.solve(J, rhs), rtol=1e-9, atol=1e-11)
@@ -91,7 +91,7 @@ def test_banded_factorization_matches_dense_lu():
         perm = rng.permutation(n)
         Ap = A[np.argsort(perm)][:, np.argsort(perm)]  # scrambled so that perm restores the band
         R = rng.standard_normal((n, 2))
-        X = _banded_solve(Ap, R, perm.astype(np.int64), np.int64(kl), np.int64(ku))
+        X = _banded_solve(Ap, R, perm.astype(np.int64), perm.astype(np.int64), np.int64(kl), np.int64(ku))
         # backward stable like LAPACK's dense LU: a residual of the same order
         dense = np.linalg.solve(Ap, R)
         assert np.abs(Ap @ X - R).max() <= 100 * np.abs(Ap @ dense - R).max() + 1e-13
