@@ -328,12 +328,16 @@ class Problem:
         for i, r in enumerate(rows):
             end_rows[i, : len(r)] = r
         self.band = _band_layout(J0, end_rows, self.end_cols, self.match_rows, match_cols)
+        be = scipy.sparse.csr_matrix(m.BE)  # the residual's GCM rows by their nonzeros: O(nnz), not O(rows links)
+        bx = scipy.sparse.csr_matrix(m.BX) if m.BX.size else scipy.sparse.csr_matrix((nr, 0))
+        sparse_rows = (be.indptr.astype(np.int64), be.indices.astype(np.int64), be.data.astype(float),
+                       bx.indptr.astype(np.int64), bx.indices.astype(np.int64), bx.data.astype(float))
         self._asm_args = (np.ascontiguousarray(m.BE), np.ascontiguousarray(m.BX), np.asarray(m.c, dtype=float),
                           np.int64(self.nl), np.int64(self.nu), self.link_cols.astype(np.int64),
                           self.link_hv.astype(np.int64), self.last_seg.astype(np.int64),
                           self.match_segs.astype(np.int64), self.match_next.astype(np.int64),
                           self.match_rows.astype(np.int64), match_cols.astype(np.int64), J0, B_end, end_rows,
-                          self.end_cols.astype(np.int64), self.band)
+                          self.end_cols.astype(np.int64), self.band, sparse_rows)
         tab = self.disc.tableau
         gn, gw = gauss_rule(DEFAULT_GAUSS_POINTS if tab.series else 1)
         curv = np.ascontiguousarray(self.aux[:, 0, 0, 0]) if len(self.el) else np.zeros(0)
@@ -635,7 +639,7 @@ def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps
 
 @njit(cache=True, nogil=True)
 def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_seg, match_segs, match_next,
-              match_rows, match_cols, J0, B_end, end_rows, end_cols, band):  # pragma: no cover - compiled
+              match_rows, match_cols, J0, B_end, end_rows, end_cols, band, sparse_rows):  # pragma: no cover
     """Residual ``G`` (n,) and, when ``jac``, Jacobian ``J`` (n, n); see the block
     structure in the module docstring.  ``load`` is ``lam B_L w`` (nr,)."""
     n = z.shape[0]
@@ -648,13 +652,13 @@ def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_s
         E[10 * i + 8] = z[link_hv[i, 0]]
         E[10 * i + 9] = z[link_hv[i, 1]]
     G = np.empty(n)
-    nx = BX.shape[1]
+    be_ptr, be_idx, be_val, bx_ptr, bx_idx, bx_val = sparse_rows
     for r in range(nr):
         acc = -c[r] - load[r]
-        for q in range(nl * 10):
-            acc += BE[r, q] * E[q]
-        for q in range(nx):
-            acc += BX[r, q] * z[6 * nl + q]
+        for k in range(be_ptr[r], be_ptr[r + 1]):
+            acc += be_val[k] * E[be_idx[k]]
+        for k in range(bx_ptr[r], bx_ptr[r + 1]):
+            acc += bx_val[k] * z[6 * nl + bx_idx[k]]
         G[r] = acc
     for mm in range(match_segs.shape[0]):
         for i in range(4):
@@ -779,7 +783,8 @@ def _band_layout(J0: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray, mat
     none = (False, np.arange(n, dtype=np.int64), np.arange(n, dtype=np.int64), np.int64(n), np.int64(n))
     if n < BANDED_MIN:
         return none
-    rows, cols = [np.nonzero(J0)[0]], [np.nonzero(J0)[1]]
+    nz = np.nonzero(J0)
+    rows, cols = [nz[0]], [nz[1]]
     for i in range(end_rows.shape[0]):
         r = end_rows[i][end_rows[i] >= 0]
         rows.append(np.repeat(r, end_cols.shape[1]))
