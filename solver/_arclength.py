@@ -162,7 +162,7 @@ def _trace(plan: SweepPlan, t0: float, *, field: str, stop: float, steps: int, s
         before, now = frames[-1].stability, frame.stability
         if turned or (before is not None and now is not None and before.negative_modes != now.negative_modes):
             found = _locate_on_arc(prob, method, w0, dw, yk, tk, ds)
-            if found is not None:
+            if found is not None and float(found[-1]) <= 1.0:  # (the landing step may pass the stop value)
                 lam_c = float(found[-1])
                 res_c = _frame(model, prob, found[:-1], w0 + lam_c * dw, plan.state)
                 critical.append(CriticalFrame("limit" if turned else "bifurcation",
