@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from ._branch import LOCATE_ITERS, critical_test
+from ._branch import LOCATE_ITERS, critical_test, illinois_root
 from ._continuation import CONT_MAX_ITER
 from ._methods import METHODS, Method, iterate
 from ._model import Model
@@ -200,27 +200,4 @@ def _locate_on_arc(prob: Problem, method: Method, w0: np.ndarray, dw: np.ndarray
     a, b = at(0.0), at(ds)
     if a is None or b is None or a[1] * b[1] > 0.0:
         return None
-    sa, sb, fa, fb = 0.0, ds, a[1], b[1]
-    best = a if abs(fa) < abs(fb) else b
-    side = 0
-    for _ in range(LOCATE_ITERS):
-        s = (sa * fb - sb * fa) / (fb - fa)
-        if not sa < s < sb:
-            s = 0.5 * (sa + sb)
-        m = at(s)
-        if m is None:
-            return best[0]
-        best = m if abs(m[1]) < abs(best[1]) else best
-        if m[1] * fa > 0.0:
-            sa, fa = s, m[1]
-            if side == -1:
-                fb *= 0.5
-            side = -1
-        else:
-            sb, fb = s, m[1]
-            if side == 1:
-                fa *= 0.5
-            side = 1
-        if sb - sa <= LOCATE_S_TOL * ds or m[1] == 0.0:
-            break
-    return best[0]
+    return illinois_root(at, 0.0, a, ds, b, LOCATE_S_TOL * ds, LOCATE_ITERS)[1]

@@ -36,8 +36,8 @@ from ._methods import IterationResult, iterate
 from ._shooting import Problem, solve_linear
 from ._stability import StabilityInfo, assess_stability
 
-__all__ = ["follow_stable_path", "critical_test", "null_vectors", "PathReport", "CriticalPoint", "LOCATE_DZ",
-           "MAX_STABLE_STEPS"]
+__all__ = ["follow_stable_path", "critical_test", "null_vectors", "illinois_root", "PathReport", "CriticalPoint",
+           "LOCATE_DZ", "MAX_STABLE_STEPS"]
 
 STABLE_DLAM0 = 0.05     # first load step of the stable re-trace (at most)
 STABLE_DLAM_MAX = 0.125
@@ -80,6 +80,40 @@ def critical_test(J: np.ndarray) -> float:
     s = scipy.linalg.svd(J, compute_uv=False, check_finite=False)
     sign = float(np.sign(np.linalg.slogdet(J)[0])) or 1.0
     return sign * float(s[-1])
+
+
+def illinois_root(f, a: float, fa: tuple, b: float, fb: tuple, xtol: float, iters: int  # noqa: ANN001
+                  ) -> tuple[float, np.ndarray]:
+    """A root of a test function by regula falsi with the Illinois modification.
+
+    ``f(x)`` returns ``(state, tau)`` or None (a point that failed); ``fa``, ``fb`` are those of the bracket
+    ``a < b``, with taus of opposite signs.  Stops at a failed point, a bracket below ``xtol``, an exact zero
+    or ``iters`` points; returns ``(x, state)`` of the smallest ``|tau|`` evaluated."""
+    best = (a, fa) if abs(fa[1]) <= abs(fb[1]) else (b, fb)
+    wa, wb = fa[1], fb[1]  # the secant's weights (halved on the side that stays, Illinois)
+    side = 0
+    for _ in range(iters):
+        x = (a * wb - b * wa) / (wb - wa)
+        if not a < x < b:
+            x = 0.5 * (a + b)
+        m = f(x)
+        if m is None:
+            break
+        if abs(m[1]) < abs(best[1][1]):
+            best = (x, m)
+        if m[1] * wa > 0.0:
+            a, wa = x, m[1]
+            if side == -1:
+                wb *= 0.5
+            side = -1
+        else:
+            b, wb = x, m[1]
+            if side == 1:
+                wa *= 0.5
+            side = 1
+        if b - a <= xtol or m[1] == 0.0:
+            break
+    return best[0], best[1][0]
 
 
 def null_vectors(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -266,29 +300,9 @@ def _locate(run, prob: Problem, za: np.ndarray, lam_a: float, ta: np.ndarray, zb
     if pa is None or pb is None or pa[1] * pb[1] > 0.0:
         zc, lc = (zb, lam_b) if pb is not None or pa is None else (za, lam_a)
     else:
-        a, b = (lam_a, pa), (lam_b, pb)
-        side = 0
-        for _ in range(LOCATE_ITERS):
-            fa, fb = a[1][1], b[1][1]
-            lam = (a[0] * fb - b[0] * fa) / (fb - fa)
-            if not a[0] < lam < b[0]:
-                lam = 0.5 * (a[0] + b[0])
-            pm = point(lam, za + (lam - lam_a) * ta)
-            if pm is None:
-                break
-            if pm[1] * fa > 0.0:
-                a = (lam, pm)
-                if side == -1:
-                    b = (b[0], (b[1][0], 0.5 * b[1][1]))
-                side = -1
-            else:
-                b = (lam, pm)
-                if side == 1:
-                    a = (a[0], (a[1][0], 0.5 * a[1][1]))
-                side = 1
-            if b[0] - a[0] <= LOCATE_LAM_TOL * (1.0 + abs(lam)) or pm[1] == 0.0:
-                break
-        lc, zc = (a[0], a[1][0]) if abs(a[1][1]) <= abs(b[1][1]) else (b[0], b[1][0])
+        z_left, lam_left = za, lam_a
+        lc, zc = illinois_root(lambda lam: point(lam, z_left + (lam - lam_left) * ta), lam_a, pa, lam_b, pb,
+                               LOCATE_LAM_TOL * (1.0 + abs(lam_b)), LOCATE_ITERS)
     _, Jc, _ = prob.residual_jacobian(zc, lc, w)
     phi, psi = null_vectors(Jc)  # type: ignore[arg-type]
     g_lam = np.zeros(prob.n)

@@ -20,13 +20,13 @@ import numpy as np
 from ._model import Model, reissner_name
 from ._post import FIELDS, sample_fields
 from ._result import CheckResult, FieldSource, LinkSamples, Result
-from ._shooting import Problem, problem_for
+from ._shooting import FIELD_SAMPLES, Problem, sampling_problem
 from ._spec import Spec
 from ._stability import StabilityInfo
 
 __all__ = ["MIN_SAMPLES", "LinkFields", "build_result"]
 
-MIN_SAMPLES = 33  # samples along every compliant link (at least; more when the solve used more steps)
+MIN_SAMPLES = FIELD_SAMPLES  # samples along every compliant link (at least; more when the solve used more steps)
 
 
 @dataclass
@@ -120,9 +120,7 @@ class LinkFields(FieldSource):
         lu = units.length
         Lr = model.L_ref
         disc = prob.disc
-        need = tuple(max(disc.steps[i], math.ceil(MIN_SAMPLES / disc.segments[i])) for i in range(len(model.links)))
-        sprob = prob if need == disc.steps else problem_for(model, disc.with_steps(need))
-        smp = sprob.samples(z)
+        smp = sampling_problem(prob, MIN_SAMPLES).samples(z)
         off = smp.offsets.tolist()
         sls = [slice(off[i], off[i + 1]) for i in range(len(model.links))]
         psi_known = np.concatenate([ln.psi_known(smp.u[sls[ln.index]]) for ln in model.links]) if (  # type: ignore[misc]

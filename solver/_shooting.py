@@ -55,8 +55,8 @@ from ._model import N_E, Model
 from ._series import DEFAULT_GAUSS_POINTS, flow_segments_series, gauss_rule
 from ._shapes import gauss_legendre_panels
 
-__all__ = ["Discretization", "Problem", "System", "Samples", "problem_for", "DENSE_LIMIT", "solve_linear", "maxabs",
-           "maxabs_masked"]
+__all__ = ["Discretization", "Problem", "System", "Samples", "problem_for", "sampling_problem", "FIELD_SAMPLES",
+           "DENSE_LIMIT", "solve_linear", "maxabs", "maxabs_masked"]
 
 DENSE_LIMIT = 400
 SINGULAR_GROWTH = 1e12  # |x| / (1 + |rhs|) beyond this means a singular Jacobian
@@ -327,7 +327,11 @@ class Problem:
         end_rows = np.full((self.nl, max((len(r) for r in rows), default=0)), -1, dtype=np.int64)
         for i, r in enumerate(rows):
             end_rows[i, : len(r)] = r
-        self.band = _band_layout(J0, end_rows, self.end_cols, self.match_rows, match_cols)
+        key = ("band", self.disc.segments)  # the pattern does not depend on the steps or the link models
+        band = m.static.get(key)
+        if band is None:
+            band = m.static[key] = _band_layout(J0, end_rows, self.end_cols, self.match_rows, match_cols)
+        self.band = band
         be = scipy.sparse.csr_matrix(m.BE)  # the residual's GCM rows by their nonzeros: O(nnz), not O(rows links)
         bx = scipy.sparse.csr_matrix(m.BX) if m.BX.size else scipy.sparse.csr_matrix((nr, 0))
         sparse_rows = (be.indptr.astype(np.int64), be.indices.astype(np.int64), be.data.astype(float),
@@ -891,6 +895,16 @@ def solve_system(J, rhs, band):  # pragma: no cover - compiled
     for i in range(rhs.shape[0]):
         out[i] = X[i, 0]
     return out
+
+
+FIELD_SAMPLES = 33  # step nodes per compliant link (at least) of the grid the fields along the links use
+
+
+def sampling_problem(prob: Problem, min_samples: int = FIELD_SAMPLES) -> Problem:
+    """``prob``, or its discretization with enough steps for ``min_samples`` step nodes per link (cached)."""
+    disc = prob.disc
+    need = tuple(max(disc.steps[i], math.ceil(min_samples / disc.segments[i])) for i in range(len(disc.steps)))
+    return prob if need == disc.steps else problem_for(prob.model, disc.with_steps(need))
 
 
 def problem_for(model: Model, disc: Discretization) -> Problem:

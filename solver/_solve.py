@@ -278,6 +278,15 @@ class _Runner:
                                bool(full) and status != MAX_ITER, J if J.size else None), doubling
 
 
+def _on_stable_path(run: _Runner, prob: Problem) -> tuple[IterationResult | None, list[str]]:
+    """The load re-traced on the stable path from the zero-load state (:func:`solver._branch.follow_stable_path`):
+    the answer at lam = 1 (a Newton solve at the solve's tol from the path's end), or None where the path
+    stopped, and the path's notes."""
+    path = follow_stable_path(run, prob, run.zero_state(prob)[0])
+    answer = run.newton(prob, path.result.z, 1.0, run.max_iter) if path.result.converged else None
+    return answer, path.notes
+
+
 def _free_motion(model: Model, prob: Problem, J: np.ndarray) -> str:
     """Name the unknowns of the Jacobian's (near) null vector: what can move freely."""
     try:
@@ -438,13 +447,12 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
             if stab is not None and stab.negative_modes > 0 and opts.stable_path:
                 # the continuation landed on an unstable equilibrium: re-trace the load on the stable path
                 run.load_steps = 0  # (the steps of the stable re-trace count)
-                path = follow_stable_path(run, prob, run.zero_state(prob)[0])
+                retraced, path_notes = _on_stable_path(run, prob)
                 notes = [f"the load continuation reached an unstable equilibrium ({stab.negative_modes} negative "
                          f"mode{'s' if stab.negative_modes != 1 else ''}): the load was re-traced on the stable "
-                         f"path ({run.load_steps} load steps)"] + path.notes
-                if path.result.converged:
-                    r = run.newton(prob, path.result.z, 1.0, run.max_iter)
-                    first_check, stab = None, None  # (both belonged to the unstable state)
+                         f"path ({run.load_steps} load steps)"] + path_notes
+                if retraced is not None:
+                    r, first_check, stab = retraced, None, None  # (both belonged to the unstable state)
                 else:
                     notes = notes + [f"the load continuation's unstable equilibrium is reported ({stab.negative_modes} "
                                      f"negative mode{'s' if stab.negative_modes != 1 else ''})"]
@@ -487,12 +495,11 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                     stab = assess_stability(model, prob, r.z)
                     if stab is not None and stab.negative_modes > 0:
                         # shear or axial strain lower the critical load (Haringx): the stable path again
-                        path = follow_stable_path(run, prob, run.zero_state(prob)[0])
+                        retraced, path_notes = _on_stable_path(run, prob)
                         notes = notes + ["with axial strain / shear on, the equilibrium was unstable: the load "
-                                         "was re-traced on the stable path"] + path.notes
-                        if path.result.converged:
-                            r = run.newton(prob, path.result.z, 1.0, run.max_iter)
-                            first_check, stab = None, None
+                                         "was re-traced on the stable path"] + path_notes
+                        if retraced is not None:
+                            r, first_check, stab = retraced, None, None
     E_answer: np.ndarray | None = None  # with z_answer: the extrapolated answer
     z_answer = r.z
     if r.converged and opts.steps is None and warm is None:

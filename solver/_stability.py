@@ -24,7 +24,8 @@ number of its negative eigenvalues is the Morse index.
 Discretization: ``dpsi`` by quadratic Lagrange elements along ``u`` (three Gauss
 points per element, ``dgamma`` at the Gauss points), ``psi`` at the Gauss points by
 cubic Hermite interpolation between step nodes of the solution (``dpsi/du = eta' + L m / EI``), on a
-grid of at least :data:`SAMPLES_PER_LINK` nodes per link (the link fields' grid, so the problem is shared).
+grid of at least :data:`solver._shooting.FIELD_SAMPLES` nodes per link (the link fields' grid, so the
+problem is shared).
 With ``Z`` an orthonormal basis of ``ker C`` the reduced matrices are
 ``A = Z^T H Z`` and ``B = Z^T Mass Z`` (``Mass`` the ``int dpsi^2 ds`` metric, plus
 ``int deps^2 + dgamma^2 ds`` of the strain fields of the shear and Reissner models; the
@@ -51,7 +52,7 @@ from numba import njit
 
 from ._kernel import _shear
 from ._model import N_E, Model
-from ._shooting import Problem, problem_for
+from ._shooting import Problem, sampling_problem
 
 __all__ = ["StabilityInfo", "assess_stability", "KINEMATIC_KINDS", "NEGATIVE_RTOL", "DENSE_STABILITY_VARIABLES"]
 
@@ -64,7 +65,6 @@ WAVES_PER_ELEMENT = 0.2  # L sqrt(|force| / EI) per element (at most)
 DENSE_STABILITY_VARIABLES = 300  # the dense null space and eigenproblem up to this size; condensed beyond
 DENSE_FALLBACK_VARIABLES = 4000  # ... and beyond, where the condensation does not apply, up to this size
 TENSION_SHORTCUT_LINKS = 6  # above this many links, a mechanism without compression skips the eigenproblem
-SAMPLES_PER_LINK = 33  # step nodes per link (at least) for psi: the link fields' grid (solver._output.MIN_SAMPLES)
 _GAUSS_X = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
 _GAUSS_W = np.array([5.0, 8.0, 5.0]) / 9.0
 _END_SLOT = {0: "s0", 2: "x0", 3: "y0", 4: "s1", 6: "x1", 7: "y1"}  # E columns the kinematic rows may use
@@ -198,9 +198,7 @@ def assess_stability(model: Model, prob: Problem, z: np.ndarray) -> StabilityInf
     """
     if model.inverse:
         return None
-    disc = prob.disc
-    need = tuple(max(disc.steps[i], math.ceil(SAMPLES_PER_LINK / disc.segments[i])) for i in range(len(model.links)))
-    smp = (prob if need == disc.steps else problem_for(model, disc.with_steps(need))).samples(z)
+    smp = sampling_problem(prob).samples(z)  # the link fields' grid (its problem is shared with them)
     E = prob.end_quantities(z, prob.end_states(z))
     if len(model.links) > TENSION_SHORTCUT_LINKS and _in_tension(model, prob, smp, E):
         # a positive semi-definite Hessian on a regular (converged) system: stable, no eigenproblem
