@@ -136,18 +136,23 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
     """Integrate segment ``k`` into ``y1[k]`` (and ``S_out[k]`` when ``sens``); returns finiteness.
 
     The right-hand side depends on the state only through the angle and the
-    moment, so stage values are formed for those two only, and the only
-    sensitivities that change are those to ``psi0, m0, h, v`` (``x0, y0`` enter
-    additively).  With ``th = psi + gamma`` and ``dth = d th / d(psi, h, v)``::
+    moment (and, under a follower pressure, the position relative to the segment
+    start), so stage values are formed for those only, and the only sensitivities
+    that change are those to ``psi0, m0, h, v, q`` (``x0, y0`` enter additively).
+    With ``th = psi + gamma`` and ``dth = d th / d(psi, h, v)``::
 
         forward  f = (eta' + k m,  L (h sin th - v cos th),  L cos th,  L sin th),  k = (L/EI0) I0/I(u)
         inverse  f = (psi' - k m,  L (h sin th - v cos th),  L cos eta, L sin eta), th from the known psi
         J_y f    nonzero only in column 0 (angle) and at (0, 1) = +-k
 
+    A distributed load (see :mod:`solver._lineload`) makes the force vary along the segment:
+    ``(h, v)(u) = hv[k, :2] + q dH(u) + q P (y - y0, -(x - x0))`` with ``q = hv[k, 2]``, ``dH`` in
+    ``aux[..., 3:5]`` and the pressure ``P = par[k, 7]``; ``S_out[k, :, 6]`` is then ``d y1 / d q``.
+
     ``work`` holds the scratch arrays of :func:`work_arrays` (one set serves every segment).
     """
     ns = b.shape[0]
-    kq, ks, ss0, ss1, hA, y, S = work  # stages; stage sensitivities (columns psi0, m0, h, v); ...
+    kq, ks, ss, hA, y, S = work  # stages; stage sensitivities (psi0, m0, h, v, q); ...
     ell = par[k, 0]
     flex = par[k, 1]
     shear = par[k, 2]
@@ -155,18 +160,23 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
     wide = par.shape[1] > 6  # (callers of the five-column layout run the elastica)
     ca = par[k, 5] if wide else 0.0  # axial compliance 1 / EA (scaled; 0: inextensible)
     cg = par[k, 6] if wide else 0.0  # shear compliance 1 / (kappa G A) of the Reissner model (0: none)
+    qf = hv[k, 2] if hv.shape[1] > 2 else 0.0        # line load factor q
+    pres = par[k, 7] if par.shape[1] > 7 else 0.0    # follower pressure P
+    dead = aux.shape[3] > 4 and qf != 0.0
+    qp = qf * pres
+    nq = 5 if S_out.shape[2] > 6 else 4  # sensitivity columns tracked: psi0, m0, h, v (, q)
     reissner = (ca > 0.0 or cg > 0.0) and not inverse
     n = nsteps[k]
     step = par[k, 4] / n
     for i in range(ns):
         for j in range(ns):
             hA[i, j] = step * A[i, j]
-    hh = hv[k, 0]
-    vv = hv[k, 1]
+    h0 = hv[k, 0]
+    v0 = hv[k, 1]
     for i in range(4):
         y[i] = y0[k, i]
-        for j in range(4):
-            S[i, j] = 0.0  # d(y) / d(psi0, m0, h, v)
+        for j in range(5):
+            S[i, j] = 0.0  # d(y) / d(psi0, m0, h, v, q)
     S[0, 0] = 1.0
     S[1, 1] = 1.0
     if record:
@@ -178,8 +188,27 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
             for q in range(st):
                 p += hA[st, q] * kq[q, 0]
                 m += hA[st, q] * kq[q, 1]
+            dx = dy = 0.0
+            if pres != 0.0:  # the stage position relative to the segment start
+                dx = y[2] - y0[k, 2]
+                dy = y[3] - y0[k, 3]
+                for q in range(st):
+                    dx += hA[st, q] * kq[q, 2]
+                    dy += hA[st, q] * kq[q, 3]
             a0 = aux[k, j, st, 0]
             kk = flex * aux[k, j, st, 1]
+            hh = h0
+            vv = v0
+            gx = 0.0  # d(h, v) / dq
+            gy = 0.0
+            if dead:
+                gx += aux[k, j, st, 3]
+                gy += aux[k, j, st, 4]
+            if pres != 0.0:
+                gx += pres * dy
+                gy -= pres * dx
+            hh += qf * gx
+            vv += qf * gy
             if reissner:
                 # Simo-Reissner: N, V in the section frame, strains N / EA and V / GA stretch and shear
                 # the centre line: r' = L ((1 + ca N) t(psi) + cg V n(psi)), m' = h y' - v x'
@@ -214,14 +243,22 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
                     kq[st, 2] = ell * c
                     kq[st, 3] = ell * sn
             if sens:
-                for q4 in range(4):
+                for q4 in range(nq):
                     a_ = S[0, q4]
                     b_ = S[1, q4]
                     for q in range(st):
                         a_ += hA[st, q] * ks[q, 0, q4]
                         b_ += hA[st, q] * ks[q, 1, q4]
-                    ss0[q4] = a_
-                    ss1[q4] = b_
+                    ss[0, q4] = a_
+                    ss[1, q4] = b_
+                    if qp != 0.0:  # (the position's sensitivities matter under a follower pressure only)
+                        c_ = S[2, q4]
+                        d_ = S[3, q4]
+                        for q in range(st):
+                            c_ += hA[st, q] * ks[q, 2, q4]
+                            d_ += hA[st, q] * ks[q, 3, q4]
+                        ss[2, q4] = c_
+                        ss[3, q4] = d_
                 if reissner:
                     j20 = ell * (ca * vq * c - e * sn + cg * nn * sn - gq * c)  # d x' / d psi
                     j30 = ell * (ca * vq * sn + e * c - cg * nn * c - gq * sn)  # d y' / d psi
@@ -242,24 +279,36 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
                         j2h, j2v, j3h, j3v = -ell * sn * t_h, -ell * sn * t_v, ell * c * t_h, ell * c * t_v
                     m_h = ell * sn + dm * t_h
                     m_v = -ell * c + dm * t_v
-                for q4 in range(4):
-                    ks[st, 0, q4] = k01 * ss1[q4]
-                    ks[st, 1, q4] = j10 * ss0[q4]
-                    ks[st, 2, q4] = j20 * ss0[q4]
-                    ks[st, 3, q4] = j30 * ss0[q4]
+                for q4 in range(nq):
+                    ks[st, 0, q4] = k01 * ss[1, q4]
+                    ks[st, 1, q4] = j10 * ss[0, q4]
+                    ks[st, 2, q4] = j20 * ss[0, q4]
+                    ks[st, 3, q4] = j30 * ss[0, q4]
+                # the force's own columns: d (m', x', y') / d(h, v), and (line loads) / d q
                 ks[st, 1, 2] += m_h
                 ks[st, 1, 3] += m_v
                 ks[st, 2, 2] += j2h
                 ks[st, 2, 3] += j2v
                 ks[st, 3, 2] += j3h
                 ks[st, 3, 3] += j3v
+                if nq > 4:
+                    ks[st, 1, 4] += m_h * gx + m_v * gy
+                    ks[st, 2, 4] += j2h * gx + j2v * gy
+                    ks[st, 3, 4] += j3h * gx + j3v * gy
+                if qp != 0.0:  # the pressure's force moves with the stage position
+                    for q4 in range(nq):
+                        dh = qp * ss[3, q4]
+                        dv = -qp * ss[2, q4]
+                        ks[st, 1, q4] += m_h * dh + m_v * dv
+                        ks[st, 2, q4] += j2h * dh + j2v * dv
+                        ks[st, 3, q4] += j3h * dh + j3v * dv
         for i in range(4):
             acc = 0.0
             for st in range(ns):
                 acc += b[st] * kq[st, i]
             y[i] += step * acc
             if sens:
-                for q4 in range(4):
+                for q4 in range(nq):
                     acc2 = 0.0
                     for st in range(ns):
                         acc2 += b[st] * ks[st, i, q4]
@@ -279,7 +328,9 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
             S_out[k, i, 3] = 1.0 if i == 3 else 0.0
             S_out[k, i, 4] = S[i, 2]
             S_out[k, i, 5] = S[i, 3]
-            for q4 in range(4):
+            if nq > 4:
+                S_out[k, i, 6] = S[i, 4]
+            for q4 in range(nq):
                 if not math.isfinite(S[i, q4]):
                     finite = False
     return finite
@@ -288,8 +339,8 @@ def _flow_segment(k: int, par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: 
 @njit(cache=True, nogil=True)
 def work_arrays(ns: int) -> tuple:  # pragma: no cover - compiled
     """Scratch arrays of :func:`_flow_segment` for a tableau of ``ns`` stages."""
-    return (np.empty((ns, 4)), np.empty((ns, 4, 4)), np.empty(4), np.empty(4), np.empty((ns, ns)), np.empty(4),
-            np.empty((4, 4)))
+    return (np.empty((ns, 4)), np.empty((ns, 4, 5)), np.empty((4, 5)), np.empty((ns, ns)), np.empty(4),
+            np.empty((4, 5)))
 
 
 @njit(cache=True, nogil=True)
@@ -317,17 +368,17 @@ def flow_segments(par: np.ndarray, y0: np.ndarray, hv: np.ndarray, aux: np.ndarr
 
     Parameters
     ----------
-    par : ndarray, shape (K, 7)
-        Per segment ``(L, L/EI0, kappa G A, mode, du, 1/EA, 1/(kappa G A))`` in scaled units:
+    par : ndarray, shape (K, 7) or (K, 8)
+        Per segment ``(L, L/EI0, kappa G A, mode, du, 1/EA, 1/(kappa G A)[, P])`` in scaled units:
         column 2 the thesis' shear model (0: none), columns 5-6 the Simo-Reissner compliances
-        (0: inextensible, no shear).
+        (0: inextensible, no shear), column 7 a follower pressure (see :func:`_flow_segment`).
     y0 : ndarray, shape (K, 4)
         Segment start states.
-    hv : ndarray, shape (K, 2)
-        Internal force ``(h, v)`` of the segment's link.
-    aux : ndarray, shape (K, nmax, s, 3)
+    hv : ndarray, shape (K, 2) or (K, 3)
+        Internal force ``(h, v)`` at the segment's start (and its line load factor ``q``).
+    aux : ndarray, shape (K, nmax, s, 3) or (K, nmax, s, 5)
         Known functions at every stage node: ``eta'`` (forward) or ``psi'``
-        (inverse), ``I(0)/I(u)``, and ``psi`` (inverse only).
+        (inverse), ``I(0)/I(u)``, ``psi`` (inverse only) (and a dead line load's ``H(u) - H(u_start)``).
     nsteps : ndarray of int, shape (K,)
         Steps per segment (``<= nmax``).
     A, b : ndarray, shapes (s, s), (s,)

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.polynomial import polynomial as P
 from scipy.sparse import csr_matrix
 
+from ._lineload import LineLoadData, line_load_data
 from ._matching import maximum_bipartite_matching
 from ._shapes import LinkGeometry, build_geometry, taper_law
 from ._spec import Link, Poly, Spec, SpecError, load_spec
@@ -86,6 +87,8 @@ class LinkData:
     dpsi_known: ArrayFn | None = None
     chord: complex = 0j
     spec: Link | None = None
+    line: LineLoadData | None = None  # distributed load (dead, self-weight, follower pressure)
+    q_extra: int = -1                 # its load factor q among the extras (-1: none)
     _undeformed: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
 
     def kappa_angle(self, u: np.ndarray) -> np.ndarray:
@@ -129,7 +132,7 @@ class Extra:
 
     label: str
     joint: str
-    kind: str  # "Rx", "Ry", "Rt", "Mr", "Fx", "Fy", "M"
+    kind: str  # "Rx", "Ry", "Rt", "Mr", "Fx", "Fy", "M"; "q" (line load factor), "fx", "fy" (follower force)
 
 
 @dataclass
@@ -162,8 +165,20 @@ class Model:
     BL: np.ndarray
     inverse: bool
     warnings: list[str]
+    end_force_terms: list[tuple[int, int, float, float]] = field(default_factory=list)
+    """``(row, link, cx, cy)``: force rows that hold a link's end-1 force ``n(1)``; the tables have ``(h, v) =
+    n(0)`` there, and line loads add ``cx dh + cy dv`` with ``(dh, dv) = n(1) - n(0)`` (see :mod:`solver._lineload`)."""
+    follower_terms: list[tuple[int, float, float, int, int, int, int, float]] = field(default_factory=list)
+    """``(row, cx, cy, fx, fy, link, end, phi0)``: force rows of a follower force (extras ``fx, fy`` held at the
+    load by their rows) turned by the section angle of ``link`` at ``end`` less ``phi0``:
+    ``- (cx, cy) . R(phi) (fx, fy)`` joins the row."""
     problems: dict = field(default_factory=dict)  # shooting problems by discretization (cache)
     static: dict = field(default_factory=dict)    # per-model derived data computed once (cache)
+
+    @property
+    def conservative(self) -> bool:
+        """False when a load turns with the structure (follower forces or pressure): no potential energy."""
+        return not self.follower_terms and not any(ln.line is not None and ln.line.pressure for ln in self.links)
 
     @property
     def F_ref(self) -> float:
@@ -285,6 +300,8 @@ class _TableBuilder:
         self.extras: list[Extra] = []
         self.slots: list[LoadSlot] = []
         self.values: list[float] = []
+        self.end_force: list[tuple[int, int, float, float]] = []
+        self.follower: list[tuple[int, float, float, int, int, int, int, float]] = []
         self.lnum = lnum
 
     def slot(self, joint: str, fieldname: str, load_index: int, value: float, scale: float) -> int:
@@ -343,9 +360,11 @@ def _joint_rows(tb: _TableBuilder, spec: Spec, ji: int, ends: list[tuple[int, in
         found = load_fields(fieldname)
         return found[0] if found else None
 
-    def load_fields(fieldname: str) -> list[tuple[int, float]]:
-        """Every load entry giving ``fieldname`` at this joint: forces and moments add up."""
-        return [(k, getattr(ld, fieldname)) for k, ld in loads if getattr(ld, fieldname) is not None]
+    def load_fields(fieldname: str, dead: bool = False) -> list[tuple[int, float]]:
+        """Every load entry giving ``fieldname`` at this joint (``dead``: not a follower force): forces and
+        moments add up."""
+        return [(k, getattr(ld, fieldname)) for k, ld in loads
+                if getattr(ld, fieldname) is not None and not (dead and ld.follower)]
 
     def unknown_field(fieldname: str) -> bool:
         return any(ld.unknown and fieldname in ld.unknown for _, ld in loads)
@@ -384,6 +403,19 @@ def _joint_rows(tb: _TableBuilder, spec: Spec, ji: int, ends: list[tuple[int, in
             terms = [t for t in terms if t[0] != 0.0]
             tb.add(jid, "position", terms, f"{float(nvec @ pos[ji]) * L_ref / units.length:.6g} (slider)",
                    const=float(nvec @ pos[ji]))
+        followers = [(k, ld) for k, ld in loads if ld.follower]
+        fl_extras = []
+        for k, ld in followers:
+            pair = []
+            for cc in ("x", "y"):
+                ex = tb.extra(f"F{cc}f({jid})", jid, "f" + cc)
+                val = getattr(ld, "F" + cc)
+                lt = [(1.0, tb.slot(jid, "F" + cc, k, val, force_scale))] if val is not None else []
+                tb.add(jid, "follower", [], f"F{cc}({jid}) (follower, undeformed direction)",
+                       xterms=[(1.0, ex)], lterms=lt)
+                pair.append(ex)
+            fl_extras.append(pair)
+        angle0 = float(tb.links[first_l].kappa_angle(np.array([float(first_e)]))[0])
         for comp, dvec in directions:
             terms = []
             for li, _, dl in delta:
@@ -416,9 +448,11 @@ def _joint_rows(tb: _TableBuilder, spec: Spec, ji: int, ends: list[tuple[int, in
                 tb.add(jid, "displacement", pterms,
                        f"{float(dvec @ pos[ji]) * L_ref / units.length:.6g} + d{comp}({jid})",
                        const=float(dvec @ pos[ji]), lterms=plterms)
+            if fl_extras:
+                rhs_parts.append(f"R F({jid}) (follower)")
             for cc in comps:
                 coef = dvec[0] if cc == "x" else dvec[1]
-                for fl in load_fields("F" + cc):
+                for fl in load_fields("F" + cc, dead=True):
                     slot = tb.slot(jid, "F" + cc, fl[0], fl[1], force_scale)
                     if coef != 0.0:
                         lterms.append((coef, slot))
@@ -429,6 +463,12 @@ def _joint_rows(tb: _TableBuilder, spec: Spec, ji: int, ends: list[tuple[int, in
                     xterms.append((-coef, ex))
                     rhs_parts.append(f"F{cc}({jid})")
             tb.add(jid, "force", terms, " + ".join(rhs_parts) or "0", xterms=xterms, lterms=lterms)
+            row_index = len(tb.rows) - 1
+            for li, e, dl in delta:
+                if e == 1:
+                    tb.end_force.append((row_index, li, dl * float(dvec[0]), dl * float(dvec[1])))
+            for fx, fy in fl_extras:
+                tb.follower.append((row_index, float(dvec[0]), float(dvec[1]), fx, fy, first_l, first_e, angle0))
         for terms in compat:
             tb.add(jid, "compatibility", terms)
     # --- moment / angle (w rows) ---
@@ -472,6 +512,26 @@ def _joint_rows(tb: _TableBuilder, spec: Spec, ji: int, ends: list[tuple[int, in
                f"{known:.6g} [{kap}{tb.lnum(first_l)}({first_e})] + rotation({jid})", const=float(known),
                lterms=[(1.0, tb.slot(jid, "rotation", rot[0], rot[1], 1.0))])
     tb.add(jid, "moment", terms, " + ".join(rhs_parts) or "0", xterms=xterms, lterms=mterms)
+
+
+def _line_load_rows(tb: _TableBuilder, spec: Spec, links: list[LinkData], units: UnitSystem, L_ref: float,
+                    F_ref: float, warnings: list[str]) -> None:
+    """Each link with a distributed load gets its load factor ``q`` as an extra unknown, held at ``q = lam``
+    by its own row (slot ``line_load`` of value 1 at the link), see :mod:`solver._lineload`."""
+    for ln in links:
+        assert ln.spec is not None
+        ln.line = line_load_data(spec, ln.spec, units, ln.ell, L_ref, F_ref)
+        if ln.line is None:
+            if spec.gravity is not None and any(spec.gravity):
+                warnings.append(f"link {ln.id} has no mass (section.rho and an area): gravity does not load it")
+            continue
+        ln.reason += f"; carries a {ln.line.what}"
+        ln.q_extra = tb.extra(f"q{tb.lnum(ln.index)}", ln.id, "q")
+        tb.add(ln.id, "line_load", [], f"lam [line load of {ln.id}: {ln.line.what}]",
+               xterms=[(1.0, ln.q_extra)], lterms=[(1.0, tb.slot(ln.id, "line_load", -1, 1.0, 1.0))])
+    if spec.gravity is not None and any(spec.gravity) and all(ln.line is None for ln in links):
+        raise SpecError([("gravity", "no link has a mass: give section.rho (kg/m^3) and an area (A, or b and h) "
+                          "to the links gravity should load, or remove gravity")])
 
 
 def _structural_check(model: Model) -> None:
@@ -618,6 +678,7 @@ def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None) 
                         k = tb.slot(ln.id, comp, -1, val, units.force / F_ref)
                         tb.add(ln.id, "known", [(1.0, tb.q(ln.index, 0, comp), tb.name(ln.index, 0, comp))],
                                f"{val:.6g} (given)", lterms=[(1.0, k)])
+    _line_load_rows(tb, spec, links, units, L_ref, F_ref, warnings)
     nr = len(tb.rows)
     BE = np.zeros((nr, N_E * len(links)))
     BX = np.zeros((nr, len(tb.extras)))
@@ -634,7 +695,7 @@ def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None) 
     model = Model(
         spec=spec, units=units, L_ref=L_ref, EI_ref=EI_ref, links=links, joint_pos=pos, rows=tb.rows,
         extras=tb.extras, slots=tb.slots, load_values=np.array(tb.values, dtype=float), BE=BE, BX=BX, c=c,
-        BL=BL, inverse=inverse, warnings=warnings,
+        BL=BL, inverse=inverse, warnings=warnings, end_force_terms=tb.end_force, follower_terms=tb.follower,
     )
     _structural_check(model)
     return model

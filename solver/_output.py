@@ -17,6 +17,7 @@ from typing import Literal
 
 import numpy as np
 
+from ._lineload import end_force_change
 from ._model import Model, reissner_name
 from ._post import FIELDS, sample_fields
 from ._result import CheckResult, FieldSource, LinkSamples, Result
@@ -47,6 +48,7 @@ class _ResultStatic:
     start_xy: np.ndarray                       # (l, 2) scaled start joint of every link
     ell: np.ndarray                            # (l,) scaled link lengths
     link_models: list[str]                     # "rigid", else "elastica" (a Timoshenko link says so per result)
+    react_end1: np.ndarray                     # (3 nr, 2 l): end-1 attachments (a line load's n(1) - n(0) joins)
 
 
 def _result_static(model: Model) -> _ResultStatic:
@@ -73,6 +75,7 @@ def _result_static(model: Model) -> _ResultStatic:
         react = [ji for ji, jt in enumerate(joints) if jt.ground is not None or any(
             (jt.id, f) in slot_of for f in ("dx", "dy", "rotation"))]
         R = np.zeros((3 * len(react), 10 * len(model.links)))
+        R1 = np.zeros((3 * len(react), 2 * len(model.links)))
         rs = np.zeros((3 * len(react), len(model.slots)))  # the joint's own loads (they add up)
         for r, ji in enumerate(react):
             jt = joints[ji]
@@ -80,6 +83,9 @@ def _result_static(model: Model) -> _ResultStatic:
                 sign = 1.0 if e == 1 else -1.0
                 R[3 * r, 10 * k + 8] += sign
                 R[3 * r + 1, 10 * k + 9] += sign
+                if e == 1:
+                    R1[3 * r, 2 * k] += 1.0
+                    R1[3 * r + 1, 2 * k + 1] += 1.0
                 if jt.type == "clamped":
                     R[3 * r + 2, 10 * k + 1 + 4 * e] += sign
             for q, f in enumerate(("Fx", "Fy", "M")):
@@ -90,7 +96,7 @@ def _result_static(model: Model) -> _ResultStatic:
         ell = np.array([ln.ell for ln in model.links], dtype=float)
         kinds = ["rigid" if ln.rigid else "elastica" for ln in model.links]
         st = model.static["result"] = _ResultStatic(kappa, end_angles, und, attached, joint_xy, joint_angle, react,
-                                                    R, rs, start_xy, ell, kinds)
+                                                    R, rs, start_xy, ell, kinds, R1)
     return st
 
 
@@ -126,7 +132,10 @@ class LinkFields(FieldSource):
         psi_known = np.concatenate([ln.psi_known(smp.u[sls[ln.index]]) for ln in model.links]) if (  # type: ignore[misc]
             model.inverse) else smp.sigma
         strain = np.array([disc.compliance(i) for i in range(len(model.links))], dtype=float).reshape(-1, 2)
-        arr, max_m = sample_fields(smp.u, smp.sigma, smp.m, smp.x, smp.y, smp.link_of, smp.offsets, E,
+        hs, vs = smp.h, smp.v
+        if E is not None and not any(ln.line is not None for ln in model.links):
+            hs, vs = np.repeat(E[:, 8], np.diff(smp.offsets)), np.repeat(E[:, 9], np.diff(smp.offsets))
+        arr, max_m = sample_fields(smp.u, smp.sigma, smp.m, smp.x, smp.y, smp.link_of, smp.offsets, hs, vs,
                                    np.asarray(disc.shear, dtype=float), strain, psi_known, model.inverse, st.start_xy,
                                    st.ell, Lr / lu, model.F_ref / units.force, model.M_ref / units.moment)
         cols = dict(zip(FIELDS, arr.tolist(), strict=True))
@@ -194,7 +203,10 @@ def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, me
                   for ji, jt in enumerate(spec.joints)]
     reactions = []
     if st.react_joints:
-        R = (st.react_matrix @ Ef - st.react_slots @ w).tolist()
+        Rv = st.react_matrix @ Ef - st.react_slots @ w
+        if any(ln.line is not None for ln in model.links):
+            Rv = Rv + st.react_end1 @ end_force_change(model, z, E).ravel()
+        R = Rv.tolist()
         ff, mf = Fr / fu, Mr / units.moment
         reactions = [{"joint": spec.joints[ji].id, "Fx": R[3 * r] * ff, "Fy": R[3 * r + 1] * ff,
                       "M": R[3 * r + 2] * mf} for r, ji in enumerate(st.react_joints)]

@@ -16,7 +16,7 @@ FIELDS = ("u", "x", "y", "psi", "theta", "M", "N", "V")
 
 
 @njit(cache=True, nogil=True)
-def sample_fields(u, sigma, m, x, y, link_of, offsets, E, shear, strain, psi_known, inverse, start_xy, ell,
+def sample_fields(u, sigma, m, x, y, link_of, offsets, hs, vs, shear, strain, psi_known, inverse, start_xy, ell,
                   to_length, to_force, to_moment):  # pragma: no cover - compiled
     """Fields along all links (flat, link ``k`` owns ``[offsets[k], offsets[k+1])``).
 
@@ -26,8 +26,8 @@ def sample_fields(u, sigma, m, x, y, link_of, offsets, E, shear, strain, psi_kno
         Sampled states (scaled units, see :class:`solver._shooting.Samples`).
     link_of : ndarray of int, shape (N,)
     offsets : ndarray of int, shape (l + 1,)
-    E : ndarray, shape (l, 10)
-        Link end quantities (``h, v`` in columns 8, 9).
+    hs, vs : ndarray, shape (N,)
+        Internal force ``(h, v)`` at every sample (constant along a link without line loads).
     shear : ndarray, shape (l,)
         Scaled ``kappa G A`` of links running the thesis' shear model, else 0.
     strain : ndarray, shape (l, 2)
@@ -56,8 +56,8 @@ def sample_fields(u, sigma, m, x, y, link_of, offsets, E, shear, strain, psi_kno
     max_m = np.zeros(nl)
     for i in range(n):
         k = link_of[i]
-        h = E[k, 8]
-        v = E[k, 9]
+        h = hs[i]
+        v = vs[i]
         p = psi_known[i] if inverse else sigma[i]
         th = p
         frame = p  # the angle N and V refer to: the tangent (thesis' shear model) or the section (Reissner)

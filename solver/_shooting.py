@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 import threading
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg
@@ -50,6 +50,7 @@ import scipy.sparse.linalg
 from numba import njit
 
 from ._kernel import MODE_FORWARD, MODE_INVERSE, Tableau, _flow_segment, work_arrays
+from ._lineload import rigid_load_moment
 from ._matching import maximum_bipartite_matching
 from ._model import N_E, Model
 from ._series import DEFAULT_GAUSS_POINTS, flow_segments_series, gauss_rule
@@ -114,6 +115,7 @@ def _check_series_link(ln, inverse: bool, shear: float, name: str) -> None:
     u = np.linspace(0.0, 1.0, 17)
     curv = ln.geom.deta(u)
     why = ("inverse analyses" if inverse else "shear or axial strain" if shear > 0 else
+           "a line load or self-weight" if ln.line is not None else
            "a varying curvature" if float(np.ptp(curv)) > 1e-9 * (1.0 + float(np.max(np.abs(curv)))) else
            "a varying section" if float(np.ptp(ln.irat(u))) > 1e-12 else "")
     if why:
@@ -232,14 +234,18 @@ class Problem:
                 else:
                     start_cols.append(list(range(off, off + 4)))
                     off += 4
-                hv_cols.append([6 * ln.index + 4, 6 * ln.index + 5])
+                # the force columns of a segment: the link's h, v, its line load factor q (-1: none) and
+                # start position (a follower pressure's force depends on the position relative to it)
+                qcol = 6 * nl + ln.q_extra if ln.q_extra >= 0 else -1
+                hv_cols.append([6 * ln.index + 4, 6 * ln.index + 5, qcol, 6 * ln.index + 2, 6 * ln.index + 3])
             self.last_seg[ln.index] = len(seg_link) - 1
         self.n = off
         self.seg_link = np.array(seg_link)
         self.seg_j = np.array(seg_j)
         self.nseg_of = np.array([1 if ln.rigid else disc.segments[ln.index] for ln in links])
         self.start_cols = np.array(start_cols, dtype=int).reshape(-1, 4)
-        self.hv_cols = np.array(hv_cols, dtype=int).reshape(-1, 2)
+        self.force_cols = np.array(hv_cols, dtype=int).reshape(-1, 5)
+        self.hv_cols = self.force_cols[:, :2]
         self.rigid = np.array([links[i].rigid for i in seg_link], dtype=bool)
         not_last = np.array([j < self.nseg_of[i] - 1 for i, j in zip(seg_link, seg_j, strict=True)], dtype=bool)
         self.match_segs = np.flatnonzero(not_last)
@@ -248,7 +254,7 @@ class Problem:
         self.match_rows = nr + np.arange(4 * len(self.match_segs)).reshape(-1, 4)
         self.link_cols = np.array([[6 * i + k for k in range(4)] for i in range(nl)], dtype=int).reshape(-1, 4)
         self.link_hv = np.array([[6 * i + 4, 6 * i + 5] for i in range(nl)], dtype=int).reshape(-1, 2)
-        self.end_cols = np.concatenate([self.start_cols[self.last_seg], self.hv_cols[self.last_seg]], axis=1)
+        self.end_cols = np.concatenate([self.start_cols[self.last_seg], self.force_cols[self.last_seg]], axis=1)
         self._memo: dict[bytes, np.ndarray] = {}
         self._memo_lock = threading.Lock()
         self._guess: np.ndarray | None = None
@@ -268,11 +274,16 @@ class Problem:
         el = np.flatnonzero(~self.rigid)
         self.el = el
         nmax = max([self.disc.steps[self.seg_link[k]] for k in el], default=1)
-        self.par = np.zeros((len(el), 7))
+        lines = [ln.line for ln in links]
+        pressure = any(ll is not None and ll.pressure != 0.0 for ll in lines)
+        dead = any(ll is not None and ll.dead for ll in lines)
+        self.par = np.zeros((len(el), 8 if pressure else 7))
         self.nsteps = np.zeros(len(el), dtype=np.int64)
-        self.aux = np.zeros((len(el), nmax, tab.stages, 3))
+        self.aux = np.zeros((len(el), nmax, tab.stages, 5 if dead else 3))
         self.seg_u0 = np.zeros(len(self.seg_link))
         self.seg_du = np.zeros(len(self.seg_link))
+        self.seg_H0 = np.zeros((len(self.seg_link), 2))      # H at every segment's start (line loads)
+        self.seg_pressure = np.zeros(len(self.seg_link))     # follower pressure of every segment's link
         for k in range(len(self.seg_link)):
             ns = self.nseg_of[self.seg_link[k]]
             self.seg_u0[k] = self.seg_j[k] / ns
@@ -284,8 +295,18 @@ class Problem:
             du = float(self.seg_du[k])
             u = self.seg_u0[k] + (np.arange(n)[:, None] + tab.c[None, :]) * (du / n)
             mode = MODE_INVERSE if self.model.inverse else MODE_FORWARD
-            self.par[row] = (ln.ell, ln.ell / ln.ei, self.disc.shear[ln.index], mode, du,
-                             *self.disc.compliance(ln.index))
+            self.par[row, :7] = (ln.ell, ln.ell / ln.ei, self.disc.shear[ln.index], mode, du,
+                                 *self.disc.compliance(ln.index))
+            if ln.line is not None:
+                h0 = complex(ln.line.H(np.array([self.seg_u0[k]]))[0])
+                self.seg_H0[k] = (h0.real, h0.imag)
+                self.seg_pressure[k] = ln.line.pressure
+                if pressure:
+                    self.par[row, 7] = ln.line.pressure
+                if ln.line.dead:
+                    dH = ln.line.H(u) - h0
+                    self.aux[row, :n, :, 3] = dH.real
+                    self.aux[row, :n, :, 4] = dH.imag
             self.nsteps[row] = n
             if self.model.inverse:
                 assert ln.dpsi_known is not None and ln.psi_known is not None
@@ -297,6 +318,7 @@ class Problem:
             if tab.series:
                 strain = self.disc.shear[ln.index] + sum(self.disc.compliance(ln.index))
                 _check_series_link(ln, self.model.inverse, strain, tab.name)
+        self.par = np.ascontiguousarray(self.par)
 
     def _setup_rigid(self) -> None:
         links = self.model.links
@@ -306,6 +328,9 @@ class Problem:
         self.rigid_kappa0 = np.array([links[self.seg_link[k]].kappa_angle(np.array([0.0]))[0] for k in rg])
         k1 = np.array([links[self.seg_link[k]].kappa_angle(np.array([1.0]))[0] for k in rg])
         self.rigid_turn = k1 - self.rigid_kappa0
+        # line loads on rigid links: m(1) - m(0) gains q Im(exp(i rot) C), C = int conj(H) r0' du
+        self.rigid_C = np.array([rigid_load_moment(links[self.seg_link[k]], np.array([1.0]))[0] for k in rg],
+                                dtype=complex).reshape(-1)
 
     def _setup_jacobian(self) -> None:
         """The constant part of ``J`` and the index arrays of the compiled assembly."""
@@ -317,20 +342,22 @@ class Problem:
         J0[:nr, self.link_hv.ravel()] += BE3[:, :, 8:10].reshape(nr, -1)
         J0[:nr, 6 * self.nl:self.nu] += m.BX
         Km = len(self.match_segs)
-        match_cols = np.zeros((Km, 6), dtype=np.int64)
+        match_cols = np.zeros((Km, N_COLS), dtype=np.int64)
         if Km:
             J0[self.match_rows[:, :, None], self.match_next[:, None, :]] = np.eye(4)[None]
-            match_cols = np.concatenate([self.start_cols[self.match_segs], self.hv_cols[self.match_segs]], axis=1)
+            match_cols = np.concatenate([self.start_cols[self.match_segs], self.force_cols[self.match_segs]], axis=1)
         B_end = np.ascontiguousarray(BE3[:, :, 4:8].transpose(1, 0, 2))  # (l, nr, 4)
         # rows of the GCM tables in which each link's end quantities appear (padded with -1)
         rows = [np.flatnonzero(np.any(B_end[i] != 0.0, axis=1)) for i in range(self.nl)]
         end_rows = np.full((self.nl, max((len(r) for r in rows), default=0)), -1, dtype=np.int64)
         for i, r in enumerate(rows):
             end_rows[i, : len(r)] = r
+        line_terms, line_data, fol_terms, fol_data, extra_pattern = self._nonlinear_terms()
         key = ("band", self.disc.segments)  # the pattern does not depend on the steps or the link models
         band = m.static.get(key)
         if band is None:
-            band = m.static[key] = _band_layout(J0, end_rows, self.end_cols, self.match_rows, match_cols)
+            band = m.static[key] = _band_layout(J0, end_rows, self.end_cols, self.match_rows, match_cols,
+                                                extra_pattern)
         self.band = band
         be = scipy.sparse.csr_matrix(m.BE)  # the residual's GCM rows by their nonzeros: O(nnz), not O(rows links)
         bx = scipy.sparse.csr_matrix(m.BX) if m.BX.size else scipy.sparse.csr_matrix((nr, 0))
@@ -341,15 +368,44 @@ class Problem:
                           self.link_hv.astype(np.int64), self.last_seg.astype(np.int64),
                           self.match_segs.astype(np.int64), self.match_next.astype(np.int64),
                           self.match_rows.astype(np.int64), match_cols.astype(np.int64), J0, B_end, end_rows,
-                          self.end_cols.astype(np.int64), self.band, sparse_rows)
+                          self.end_cols.astype(np.int64), self.band, sparse_rows, line_terms, line_data, fol_terms,
+                          fol_data)
         tab = self.disc.tableau
         gn, gw = gauss_rule(DEFAULT_GAUSS_POINTS if tab.series else 1)
         curv = np.ascontiguousarray(self.aux[:, 0, 0, 0]) if len(self.el) else np.zeros(0)
         self._flow_args = (np.int64(tab.series), curv, gn, gw, self.par, self.aux, self.nsteps, tab.A, tab.b,
                            self.el.astype(np.int64),
-                           self.rg.astype(np.int64), self.start_cols.astype(np.int64), self.hv_cols.astype(np.int64),
+                           self.rg.astype(np.int64), self.start_cols.astype(np.int64), self.force_cols.astype(np.int64),
                            np.ascontiguousarray(self.rigid_chord.real), np.ascontiguousarray(self.rigid_chord.imag),
-                           self.rigid_kappa0, self.rigid_turn)
+                           self.rigid_kappa0, self.rigid_turn, self.seg_H0, self.seg_pressure,
+                           np.ascontiguousarray(self.rigid_C.real), np.ascontiguousarray(self.rigid_C.imag))
+
+    def _nonlinear_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The compiled assembly's line load and follower terms (see :func:`_assemble`) and their
+        Jacobian pattern ``(P, 2)`` of (row, column) pairs."""
+        m = self.model
+        links = m.links
+        lt, ld, pattern = [], [], []
+        for r, i, cx, cy in m.end_force_terms:
+            ln = links[i]
+            if ln.line is None:
+                continue
+            qc = 6 * self.nl + ln.q_extra
+            h1 = complex(ln.line.H(np.array([1.0]))[0])
+            lt.append((r, i))
+            ld.append((cx, cy, qc, h1.real, h1.imag, ln.line.pressure))
+            cols = [qc, *self.end_cols[i][self.end_cols[i] >= 0], *self.link_cols[i, 2:4]]
+            pattern += [(r, cc) for cc in cols]
+        ft, fd = [], []
+        for r, cx, cy, fx, fy, i, e, phi0 in m.follower_terms:
+            fc, gc = 6 * self.nl + fx, 6 * self.nl + fy
+            ft.append((r, fc, gc, i, e))
+            fd.append((cx, cy, phi0))
+            cols = [fc, gc, *(self.end_cols[i][self.end_cols[i] >= 0] if e == 1 else [self.link_cols[i, 0]])]
+            pattern += [(r, cc) for cc in cols]
+        return (np.array(lt, dtype=np.int64).reshape(-1, 2), np.array(ld, dtype=float).reshape(-1, 6),
+                np.array(ft, dtype=np.int64).reshape(-1, 5), np.array(fd, dtype=float).reshape(-1, 3),
+                np.array(pattern, dtype=np.int64).reshape(-1, 2))
 
     # ------------------------------------------------------------- evaluation
     def initial_guess(self) -> np.ndarray:
@@ -478,7 +534,7 @@ class Problem:
         st = path.reshape(-1, 4)[lay.gather] if len(lay.gather) else np.zeros((0, 4))
         if len(self.rg) == 0:  # all compliant: the gathered path is the whole sample set
             stt = st.T
-            return Samples(lay.u, stt[0], stt[1], stt[2], stt[3], lay.offsets, lay.link_of)
+            return self._with_forces(z, lay, stt[0], stt[1], stt[2], stt[3])
         n = lay.u.size
         sigma, m, x, y = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         el = lay.elastic
@@ -493,9 +549,29 @@ class Problem:
             rel = lay.rigid_base[sl] * np.exp(1j * rot)
             sigma[sl] = lay.rigid_kappa[sl] + rot
             m[sl] = s0[1] + h * rel.imag - v * rel.real
+            if ln.line is not None:
+                m[sl] += z[6 * self.nl + ln.q_extra] * (np.exp(1j * rot) * rigid_load_moment(ln, lay.u[sl])).imag
             x[sl] = s0[2] + rel.real
             y[sl] = s0[3] + rel.imag
-        return Samples(lay.u, sigma, m, x, y, lay.offsets, lay.link_of)
+        return self._with_forces(z, lay, sigma, m, x, y)
+
+    def _with_forces(self, z: np.ndarray, lay: _SampleLayout, sigma: np.ndarray, m: np.ndarray, x: np.ndarray,
+                     y: np.ndarray) -> Samples:
+        """The samples, with the internal force ``n(u) = (h, v)(u)`` at each (see :mod:`solver._lineload`)."""
+        h = z[self.link_hv[:, 0]][lay.link_of]
+        v = z[self.link_hv[:, 1]][lay.link_of]
+        for ln in self.model.links:
+            if ln.line is None:
+                continue
+            sl = slice(lay.offsets[ln.index], lay.offsets[ln.index + 1])
+            q = z[6 * self.nl + ln.q_extra]
+            dn = q * ln.line.H(lay.u[sl])
+            if ln.line.pressure:
+                x0, y0 = z[self.link_cols[ln.index, 2:4]]
+                dn = dn + q * ln.line.pressure * ((y[sl] - y0) - 1j * (x[sl] - x0))
+            h[sl] += dn.real
+            v[sl] += dn.imag
+        return Samples(lay.u, sigma, m, x, y, lay.offsets, lay.link_of, h, v)
 
     def _sample_layout(self) -> _SampleLayout:
         if self._layout is not None:
@@ -547,6 +623,8 @@ class Samples:
     u, sigma, m, x, y : ndarray, shape (N,)
         Arc-length parameter, angle state (``psi`` forward, ``eta`` inverse),
         bending moment, position (scaled units).
+    h, v : ndarray, shape (N,)
+        Internal force ``n(u)`` (the link's ``h, v`` unless it carries a line load).
     offsets : ndarray of int, shape (l + 1,)
     link_of : ndarray of int, shape (N,)
         The link of every sample.
@@ -559,11 +637,14 @@ class Samples:
     y: np.ndarray
     offsets: np.ndarray
     link_of: np.ndarray
+    h: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    v: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def link(self, i: int) -> dict[str, np.ndarray]:
         """The samples of link ``i`` as a dict of arrays."""
         sl = slice(self.offsets[i], self.offsets[i + 1])
-        return {"u": self.u[sl], "sigma": self.sigma[sl], "m": self.m[sl], "x": self.x[sl], "y": self.y[sl]}
+        return {"u": self.u[sl], "sigma": self.sigma[sl], "m": self.m[sl], "x": self.x[sl], "y": self.y[sl],
+                "h": self.h[sl], "v": self.v[sl]}
 
 
 @dataclass(frozen=True)
@@ -579,32 +660,49 @@ class _SampleLayout:
 
 
 # ------------------------------------------------------------------ compiled evaluation
+N_COLS = 9  # columns of a segment's sensitivities: start (sigma, m, x, y), h, v, q, link start x, y
+
+
 @njit(cache=True, nogil=True)
-def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps, A, b, el, rg, start_cols, hv_cols,
-               chord_x, chord_y, kappa0, turn):  # pragma: no cover - compiled
-    """End states ``y1`` (K, 4) and sensitivities ``S`` (K, 4, 6) of every segment
+def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps, A, b, el, rg, start_cols, force_cols,
+               chord_x, chord_y, kappa0, turn, seg_H0, seg_pressure, C_re, C_im):  # pragma: no cover - compiled
+    """End states ``y1`` (K, 4) and sensitivities ``S`` (K, 4, :data:`N_COLS`) of every segment
     (compliant: the RK kernel, or the power series of degree ``series`` > 0 with the
     constant curvatures ``curv`` (Ke,) and Gauss rule ``gnodes, gweights``; rigid:
     analytic), compliant paths (Ke, nmax + 1, 4) when ``record``, and whether
-    everything is finite."""
+    everything is finite.
+
+    ``S[k]``'s columns are the unknowns ``force_cols``-extended: the segment's start state, the link's
+    ``h, v``, its line load factor ``q`` and its start position.  Under a line load a segment starts with
+    the force ``(h, v) + q H(u_a) + q P (y_a - y_L, -(x_a - x_L))`` (see :mod:`solver._lineload`); the
+    kernel's sensitivities to it are chained here."""
     K = start_cols.shape[0]
     y1 = np.empty((K, 4))
-    S = np.zeros((K, 4, 6))
+    S = np.zeros((K, 4, N_COLS))
     ke = el.shape[0]
     y0e = np.empty((ke, 4))
-    hve = np.empty((ke, 2))
+    hve = np.zeros((ke, 3))
     for r in range(ke):
         k = el[r]
         for i in range(4):
             y0e[r, i] = z[start_cols[k, i]]
-        hve[r, 0] = z[hv_cols[k, 0]]
-        hve[r, 1] = z[hv_cols[k, 1]]
+        hve[r, 0] = z[force_cols[k, 0]]
+        hve[r, 1] = z[force_cols[k, 1]]
+        if force_cols[k, 2] >= 0:
+            q = z[force_cols[k, 2]]
+            qp = q * seg_pressure[k]
+            hve[r, 0] += q * seg_H0[k, 0] + qp * (y0e[r, 3] - z[force_cols[k, 4]])
+            hve[r, 1] += q * seg_H0[k, 1] - qp * (y0e[r, 2] - z[force_cols[k, 3]])
+            hve[r, 2] = q
+    loaded = aux.shape[3] > 4 or par.shape[1] > 7
     y1e = np.empty((ke, 4))
-    Se = np.zeros((ke, 4, 6))
+    Se = np.zeros((ke, 4, 7 if loaded else 6))
     path = np.zeros((ke, aux.shape[1] + 1 if record else 1, 4))
     ok = True
     if series > 0 and ke > 0:
-        y1e, Se, path_s, oks = flow_segments_series(par, y0e, hve, curv, nsteps, series, gnodes, gweights, record)
+        y1e, Se6, path_s, oks = flow_segments_series(par, y0e, hve[:, :2].copy(), curv, nsteps, series, gnodes,
+                                                     gweights, record)
+        Se[:, :, :6] = Se6
         if record:
             path[:, : path_s.shape[1]] = path_s
         for r in range(ke):
@@ -617,23 +715,46 @@ def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps
     for r in range(ke):
         k = el[r]
         y1[k] = y1e[r]
-        S[k] = Se[r]
+        if not sens:
+            continue
+        for i in range(4):
+            for c in range(6):
+                S[k, i, c] = Se[r, i, c]
+        if force_cols[k, 2] >= 0:
+            q = hve[r, 2]
+            p = seg_pressure[k]
+            qp = q * p
+            xr = y0e[r, 2] - z[force_cols[k, 3]]
+            yr = y0e[r, 3] - z[force_cols[k, 4]]
+            for i in range(4):
+                sh, sv = Se[r, i, 4], Se[r, i, 5]
+                S[k, i, 2] -= qp * sv
+                S[k, i, 3] += qp * sh
+                S[k, i, 6] = (Se[r, i, 6] if loaded else 0.0) + sh * (seg_H0[k, 0] + p * yr) \
+                    + sv * (seg_H0[k, 1] - p * xr)
+                S[k, i, 7] = qp * sv
+                S[k, i, 8] = -qp * sh
     for r in range(rg.shape[0]):
         k = rg[r]
         s0, m0, x0, y0 = z[start_cols[k, 0]], z[start_cols[k, 1]], z[start_cols[k, 2]], z[start_cols[k, 3]]
-        h, v = z[hv_cols[k, 0]], z[hv_cols[k, 1]]
+        h, v = z[force_cols[k, 0]], z[force_cols[k, 1]]
+        q = z[force_cols[k, 2]] if force_cols[k, 2] >= 0 else 0.0
         rot = s0 - kappa0[r]
-        cr = chord_x[r] * math.cos(rot) - chord_y[r] * math.sin(rot)
-        ci = chord_x[r] * math.sin(rot) + chord_y[r] * math.cos(rot)
+        cs, sn = math.cos(rot), math.sin(rot)
+        cr = chord_x[r] * cs - chord_y[r] * sn
+        ci = chord_x[r] * sn + chord_y[r] * cs
+        lre = C_re[r] * cs - C_im[r] * sn  # Re, Im of exp(i rot) C: the line load's moment and its rate
+        lim = C_re[r] * sn + C_im[r] * cs
         y1[k, 0] = s0 + turn[r]
-        y1[k, 1] = m0 + h * ci - v * cr
+        y1[k, 1] = m0 + h * ci - v * cr + q * lim
         y1[k, 2] = x0 + cr
         y1[k, 3] = y0 + ci
         S[k, 0, 0] = 1.0
         S[k, 1, 1] = 1.0
-        S[k, 1, 0] = h * cr + v * ci
+        S[k, 1, 0] = h * cr + v * ci + q * lre
         S[k, 1, 4] = ci
         S[k, 1, 5] = -cr
+        S[k, 1, 6] = lim
         S[k, 2, 2] = 1.0
         S[k, 2, 0] = -ci
         S[k, 3, 3] = 1.0
@@ -643,9 +764,16 @@ def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps
 
 @njit(cache=True, nogil=True)
 def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_seg, match_segs, match_next,
-              match_rows, match_cols, J0, B_end, end_rows, end_cols, band, sparse_rows):  # pragma: no cover
+              match_rows, match_cols, J0, B_end, end_rows, end_cols, band, sparse_rows, line_terms, line_data,
+              fol_terms, fol_data):  # pragma: no cover - compiled
     """Residual ``G`` (n,) and, when ``jac``, Jacobian ``J`` (n, n); see the block
-    structure in the module docstring.  ``load`` is ``lam B_L w`` (nr,)."""
+    structure in the module docstring.  ``load`` is ``lam B_L w`` (nr,).
+
+    The two nonlinear kinds of terms of the GCM rows (see :class:`solver._model.Model`):
+    ``line_terms`` (T, 2) ``(row, link)`` with ``line_data`` (T, 6) ``(cx, cy, q column, H1x, H1y, P)``,
+    adding ``cx dh + cy dv`` with ``(dh, dv) = q H(1) + q P (y1 - y0, -(x1 - x0))``;
+    ``fol_terms`` (F, 5) ``(row, fx column, fy column, link, end)`` with ``fol_data`` (F, 3) ``(cx, cy, phi0)``,
+    adding ``-(cx, cy) . R(sigma - phi0) (fx, fy)``."""
     n = z.shape[0]
     nr = BE.shape[0]
     E = np.empty(nl * 10)
@@ -664,27 +792,77 @@ def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_s
         for k in range(bx_ptr[r], bx_ptr[r + 1]):
             acc += bx_val[k] * z[6 * nl + bx_idx[k]]
         G[r] = acc
+    for t in range(line_terms.shape[0]):
+        r, i = line_terms[t, 0], line_terms[t, 1]
+        cx, cy, qc, H1x, H1y, p = line_data[t, 0], line_data[t, 1], int(line_data[t, 2]), line_data[t, 3], \
+            line_data[t, 4], line_data[t, 5]
+        q = z[qc]
+        ax = H1x + p * (y1[last_seg[i], 3] - z[link_cols[i, 3]])
+        ay = H1y - p * (y1[last_seg[i], 2] - z[link_cols[i, 2]])
+        G[r] += q * (cx * ax + cy * ay)
+    for t in range(fol_terms.shape[0]):
+        r, fc, gc, i, e = fol_terms[t, 0], fol_terms[t, 1], fol_terms[t, 2], fol_terms[t, 3], fol_terms[t, 4]
+        cx, cy = fol_data[t, 0], fol_data[t, 1]
+        phi = (y1[last_seg[i], 0] if e == 1 else z[link_cols[i, 0]]) - fol_data[t, 2]
+        cs, sn = math.cos(phi), math.sin(phi)
+        fx, fy = z[fc], z[gc]
+        G[r] -= cx * (fx * cs - fy * sn) + cy * (fx * sn + fy * cs)
     for mm in range(match_segs.shape[0]):
         for i in range(4):
             G[match_rows[mm, i]] = z[match_next[mm, i]] - y1[match_segs[mm], i]
     if not jac:
         return G, np.empty((0, 0))
     J = J0.copy()
+    ncol = end_cols.shape[1]
     for i in range(nl):
         seg = last_seg[i]
         for rr in range(end_rows.shape[1]):
             r = end_rows[i, rr]
             if r < 0:
                 break
-            for col in range(6):
+            for col in range(ncol):
+                if end_cols[i, col] < 0:
+                    continue
                 acc = 0.0
                 for q in range(4):
                     acc += B_end[i, r, q] * S[seg, q, col]
                 J[r, end_cols[i, col]] += acc
+    for t in range(line_terms.shape[0]):
+        r, i = line_terms[t, 0], line_terms[t, 1]
+        cx, cy, qc, H1x, H1y, p = line_data[t, 0], line_data[t, 1], int(line_data[t, 2]), line_data[t, 3], \
+            line_data[t, 4], line_data[t, 5]
+        q = z[qc]
+        seg = last_seg[i]
+        J[r, qc] += (cx * (H1x + p * (y1[seg, 3] - z[link_cols[i, 3]]))
+                     + cy * (H1y - p * (y1[seg, 2] - z[link_cols[i, 2]])))
+        if p != 0.0:
+            qp = q * p
+            J[r, link_cols[i, 3]] -= cx * qp
+            J[r, link_cols[i, 2]] += cy * qp
+            for col in range(ncol):
+                if end_cols[i, col] >= 0:
+                    J[r, end_cols[i, col]] += qp * (cx * S[seg, 3, col] - cy * S[seg, 2, col])
+    for t in range(fol_terms.shape[0]):
+        r, fc, gc, i, e = fol_terms[t, 0], fol_terms[t, 1], fol_terms[t, 2], fol_terms[t, 3], fol_terms[t, 4]
+        cx, cy = fol_data[t, 0], fol_data[t, 1]
+        seg = last_seg[i]
+        phi = (y1[seg, 0] if e == 1 else z[link_cols[i, 0]]) - fol_data[t, 2]
+        cs, sn = math.cos(phi), math.sin(phi)
+        fx, fy = z[fc], z[gc]
+        J[r, fc] -= cx * cs + cy * sn
+        J[r, gc] -= -cx * sn + cy * cs
+        gphi = -(cx * (-fx * sn - fy * cs) + cy * (fx * cs - fy * sn))
+        if e == 1:
+            for col in range(ncol):
+                if end_cols[i, col] >= 0:
+                    J[r, end_cols[i, col]] += gphi * S[seg, 0, col]
+        else:
+            J[r, link_cols[i, 0]] += gphi
     for mm in range(match_segs.shape[0]):
         for i in range(4):
-            for col in range(6):
-                J[match_rows[mm, i], match_cols[mm, col]] = -S[match_segs[mm], i, col]
+            for col in range(match_cols.shape[1]):
+                if match_cols[mm, col] >= 0:
+                    J[match_rows[mm, i], match_cols[mm, col]] -= S[match_segs[mm], i, col]
     return G, J
 
 
@@ -778,7 +956,7 @@ BANDED_MAX_WIDTH = 1 / 6  # ... of lower + upper bandwidth at most this fraction
 
 
 def _band_layout(J0: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray, match_rows: np.ndarray,
-                 match_cols: np.ndarray) -> tuple:
+                 match_cols: np.ndarray, extra: np.ndarray) -> tuple:
     """``(use, perm, rows, kl, ku)``: a reverse Cuthill-McKee ordering ``perm`` of the unknowns of the
     shooting Jacobian's pattern (the constant part ``J0``, the link-end blocks and the matching blocks),
     the equations ``rows`` in the matching order, and the lower and upper bandwidths of
@@ -791,11 +969,15 @@ def _band_layout(J0: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray, mat
     rows, cols = [nz[0]], [nz[1]]
     for i in range(end_rows.shape[0]):
         r = end_rows[i][end_rows[i] >= 0]
-        rows.append(np.repeat(r, end_cols.shape[1]))
-        cols.append(np.tile(end_cols[i], r.size))
+        ec = end_cols[i][end_cols[i] >= 0]
+        rows.append(np.repeat(r, ec.size))
+        cols.append(np.tile(ec, r.size))
     for mm in range(match_rows.shape[0]):
-        rows.append(np.repeat(match_rows[mm], match_cols.shape[1]))
-        cols.append(np.tile(match_cols[mm], match_rows.shape[1]))
+        mc = match_cols[mm][match_cols[mm] >= 0]
+        rows.append(np.repeat(match_rows[mm], mc.size))
+        cols.append(np.tile(mc, match_rows.shape[1]))
+    rows.append(extra[:, 0])
+    cols.append(extra[:, 1])
     rows.append(np.arange(n))
     cols.append(np.arange(n))
     r, c = np.concatenate(rows[:-1]), np.concatenate(cols[:-1])

@@ -136,8 +136,9 @@ def _rate_static(model: Model) -> _RateStatic:
         ei = np.array([ln.ei if not ln.rigid else 1.0 for ln in model.links])
         stiff = float(np.max(3.0 * ei[el] / ell[el] ** 3)) if el.any() else 0.0
         rot = float(np.max(ei[el] / ell[el])) if el.any() else 0.0
-        fw = np.array([1.0 if s.field in ("Fx", "Fy", "h", "v") else stiff if s.field in ("dx", "dy") else 0.0
-                       for s in model.slots])
+        line_total = {ln.id: ln.line.total for ln in model.links if ln.line is not None}
+        fw = np.array([1.0 if s.field in ("Fx", "Fy", "h", "v") else stiff if s.field in ("dx", "dy") else
+                       line_total.get(s.joint, 0.0) if s.field == "line_load" else 0.0 for s in model.slots])
         mw = np.array([1.0 if s.field == "M" else rot if s.field == "rotation" else 0.0 for s in model.slots])
         idx = np.flatnonzero(el)
         st = model.static["rates"] = _RateStatic(idx, ell[idx], ell[idx] * irat[idx] / ei[idx], curv[idx], fw, mw)
@@ -368,8 +369,8 @@ def _strain_estimates(model: Model, prob: Problem, z: np.ndarray) -> tuple[np.nd
     for ln in model.links:
         if ln.rigid or (ln.shear_available <= 0 and ln.axial_available <= 0):
             continue
-        h, v = z[6 * ln.index + 4: 6 * ln.index + 6]
-        th = samples.link(ln.index)["sigma"]
+        smp = samples.link(ln.index)
+        h, v, th = smp["h"], smp["v"], smp["sigma"]
         if ln.shear_available > 0:
             shear[ln.index] = ln.ell * float(np.max(np.abs(v * np.cos(th) - h * np.sin(th)))) / ln.shear_available
         if ln.axial_available > 0:
@@ -547,6 +548,9 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     message = r.message
     if notes:
         message = f"{message}; {'; '.join(notes)}"
+    if r.converged and check_stability and not model.conservative:
+        message += ("; stability not assessed: follower loads are not conservative (no potential energy), and "
+                    "their instability (divergence or flutter) needs a dynamic analysis")
     if r.converged and stab is not None and not stab.stable:
         low = (f", lowest eigenvalue {stab.lowest * model.F_ref / model.units.force:.4g} {model.spec.units.force}"
                if math.isfinite(stab.lowest) else "")

@@ -25,6 +25,7 @@ __all__ = [
     "Joint",
     "Link",
     "Load",
+    "LineLoad",
     "Section",
     "SolverOptions",
     "load_spec",
@@ -182,6 +183,7 @@ class Section(_Base):
     nu: Annotated[float, Field(gt=-1.0, lt=0.5)] | None = None
     kappa: Annotated[float, Field(gt=0, le=1.0)] | None = None
     c: Annotated[float, Field(gt=0)] | None = None
+    rho: Annotated[float, Field(gt=0)] | None = None  # density in kg/m^3 (SI whatever the spec's units)
 
     @model_validator(mode="after")
     def _complete(self) -> Section:
@@ -252,6 +254,34 @@ class LinkForces(_Base):
     v: float | None = None
 
 
+class LineLoad(_Base):
+    """A distributed load along a link, in force per length of the undeformed link.
+
+    ``qx``, ``qy``: a dead load of fixed (global) direction, each a number or a whitelisted formula
+    in ``u`` (``"2*(1-u)"``).  ``normal``: a uniform follower pressure, along the left normal of the
+    deformed link (left of the direction from ``start`` to ``end``; negative: to the right)."""
+
+    qx: float | str | None = None
+    qy: float | str | None = None
+    normal: float | None = None
+
+    @field_validator("qx", "qy")
+    @classmethod
+    def _formula(cls, v: float | str | None) -> float | str | None:
+        if isinstance(v, str):
+            try:
+                parse_formula(v)
+            except ExprError as exc:
+                raise ValueError(str(exc)) from None
+        return v
+
+    @model_validator(mode="after")
+    def _given(self) -> LineLoad:
+        if self.qx is None and self.qy is None and self.normal is None:
+            raise ValueError('a line load needs "qx", "qy" (dead, global) or "normal" (follower pressure)')
+        return self
+
+
 class Link(_Base):
     """A slender link from joint ``start`` (u = 0) to joint ``end`` (u = 1)."""
 
@@ -269,6 +299,7 @@ class Link(_Base):
     rigid: bool = False
     deformed: Deformed | None = None
     forces: LinkForces | None = None
+    line_load: LineLoad | None = None
 
     @field_validator("EI")
     @classmethod
@@ -333,12 +364,16 @@ class Load(_Base):
     dy: float | None = None
     rotation: float | None = None
     unknown: list[Literal["Fx", "Fy", "M"]] | None = None
+    follower: bool = False  # Fx, Fy (given in the undeformed state) turn with the joint's section
 
     @model_validator(mode="after")
     def _consistent(self) -> Load:
         given = [f for f in ("Fx", "Fy", "M", "dx", "dy", "rotation") if getattr(self, f) is not None]
         if not given and not self.unknown:
             raise ValueError("a load needs at least one of Fx, Fy, M, dx, dy, rotation")
+        if self.follower and (self.Fx is None and self.Fy is None or self.unknown):
+            raise ValueError('"follower": true turns the force Fx, Fy with the joint: give Fx and/or Fy '
+                             "(and no unknown loads)")
         for force, disp in (("Fx", "dx"), ("Fy", "dy"), ("M", "rotation")):
             if getattr(self, force) is not None and getattr(self, disp) is not None:
                 raise ValueError(
@@ -392,6 +427,7 @@ class Spec(_Base):
     joints: Annotated[list[Joint], Field(min_length=1, max_length=MAX_JOINTS)]
     links: Annotated[list[Link], Field(min_length=1, max_length=MAX_LINKS)]
     loads: Annotated[list[Load], Field(max_length=MAX_LOADS)] = Field(default_factory=list)
+    gravity: tuple[float, float] | None = None  # m/s^2 (SI whatever the spec's units): self-weight of links with rho
     solver: SolverOptions = Field(default_factory=SolverOptions)
     checks: dict[str, Bound] = Field(default_factory=dict)
     reference: dict[str, Any] | None = None
@@ -478,6 +514,12 @@ def _check_references(spec: Spec) -> list[tuple[str, str]]:
         else:
             if link.deformed is not None or link.forces is not None:
                 problems.append((f"links[{i}]", '"deformed" and "forces" are inputs of "analysis": "inverse" only'))
+        if link.line_load is not None and link.line_load.normal is not None and link.rigid:
+            problems.append((f"links[{i}].line_load.normal", "a follower pressure needs a compliant link (a rigid "
+                             "link carries dead line loads qx, qy only)"))
+        if spec.analysis == "inverse" and (link.line_load is not None or spec.gravity is not None):
+            problems.append((f"links[{i}].line_load" if link.line_load is not None else "gravity",
+                             "inverse analyses take joint loads only; remove line loads and gravity"))
         model = spec.solver.model
         if model in ("timoshenko", "reissner", "thesis-shear", "extensible") and not link.rigid:
             sec = link.section
@@ -518,6 +560,13 @@ def _check_references(spec: Spec) -> list[tuple[str, str]]:
                     f"joint {joint.id} is a pin between links: its rotation is not defined; make it clamped",
                 )
             )
+        if load.follower and (joint.ground is not None or spec.analysis == "inverse"):
+            problems.append((f"loads[{i}].follower", f"a follower force needs a free joint of a forward analysis; "
+                             f"joint {joint.id} is grounded" if joint.ground is not None else
+                             "follower forces are for forward analyses"))
+        elif load.follower and joint.type == "revolute" and link_count[joint.id] > 1:
+            problems.append((f"loads[{i}].follower", f"joint {joint.id} is a pin between links: the direction a "
+                             "follower force turns with is not defined; make the joint clamped"))
         if load.unknown and spec.analysis != "inverse":
             problems.append((f"loads[{i}].unknown", 'unknown loads are for "analysis": "inverse" only'))
         for f in ("dx", "dy", "rotation"):

@@ -14,6 +14,11 @@ is, per link::
                                - 2 V dpsi deps + 2 N dpsi dgam ds   (N, V: section frame)
     rigid body:             (h c_x + v c_y) dphi^2            (c the chord vector)
 
+With a dead line load (:mod:`solver._lineload`) the force in ``g`` (and ``N, V``) is the local
+``n(u) = (h, v) + q H(u)``: the load's second-order work ``int (int_s^L p) . t dpsi^2`` joins the
+closure's ``n(L) . t dpsi^2``; a rigid link gains ``q Re(exp(i rot) C(1))``.  Follower forces and
+pressure have no potential energy: no test (None).
+
 on the tangent space ``C q = 0`` of the linearized constraints
 (closure: ``dr(1) - dr(0) = L int n(theta) (dpsi + dgamma) du``, ``n = (-sin, cos)``, or for
 Simo-Reissner ``L int ((1 + eps) n - gam t) dpsi + t deps + n dgam du``;
@@ -51,6 +56,7 @@ import scipy.linalg
 from numba import njit
 
 from ._kernel import _shear
+from ._lineload import rigid_load_moment
 from ._model import N_E, Model
 from ._shooting import Problem, sampling_problem
 
@@ -100,12 +106,28 @@ class StabilityInfo:
 
 
 @njit(cache=True, nogil=True)
-def _shear_angles(h: float, v: float, psi: np.ndarray, s: float) -> np.ndarray:  # pragma: no cover - compiled
-    """Shear angle gamma at every ``psi`` (the kernel's solve of ``v cos th - h sin th = s gamma``)."""
+def _shear_angles(h: np.ndarray, v: np.ndarray, psi: np.ndarray, s: float) -> np.ndarray:  # pragma: no cover
+    """Shear angle gamma at every ``psi`` under the force ``(h, v)`` there (the kernel's solve of
+    ``v cos th - h sin th = s gamma``)."""
     out = np.empty(psi.shape[0])
     for i in range(psi.shape[0]):
-        out[i] = _shear(h, v, psi[i], s)[0]
+        out[i] = _shear(h[i], v[i], psi[i], s)[0]
     return out
+
+
+def _forces_at(ln, model: Model, prob: Problem, z: np.ndarray, smp, sl: slice, psin: np.ndarray,  # noqa: ANN001
+               ug: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The internal force ``n(u)`` of a link with a line load at the Gauss points ``ug``: ``(h, v) + q H(u)``
+    exactly, and the follower pressure's part from the positions (cubic Hermite, slopes ``L (cos, sin) psi``)."""
+    i = ln.index
+    q = float(z[6 * len(model.links) + ln.q_extra])
+    n = complex(z[6 * i + 4], z[6 * i + 5]) + q * ln.line.H(ug)
+    if ln.line.pressure:
+        un = smp.u[sl]
+        x = _hermite(un, smp.x[sl], ln.ell * np.cos(psin), ug)
+        y = _hermite(un, smp.y[sl], ln.ell * np.sin(psin), ug)
+        n = n + q * ln.line.pressure * ((y - z[6 * i + 3]) - 1j * (x - z[6 * i + 2]))
+    return n.real, n.imag
 
 
 def _hermite(u: np.ndarray, f: np.ndarray, df: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -171,6 +193,8 @@ def _in_tension(model: Model, prob: Problem, smp, E: np.ndarray) -> bool:  # noq
     for ln in model.links:
         i = ln.index
         h, v = E[i, 8], E[i, 9]
+        if ln.line is not None:
+            return False  # (a line load: no shortcut)
         if ln.rigid:
             if h * (E[i, 6] - E[i, 2]) + v * (E[i, 7] - E[i, 3]) < -1e-12 * (abs(h) + abs(v)) * ln.ell:
                 return False
@@ -196,8 +220,8 @@ def assess_stability(model: Model, prob: Problem, z: np.ndarray) -> StabilityInf
     -------
     StabilityInfo or None
     """
-    if model.inverse:
-        return None
+    if model.inverse or not model.conservative:
+        return None  # (follower loads have no potential energy: their stability is a dynamic question)
     smp = sampling_problem(prob).samples(z)  # the link fields' grid (its problem is shared with them)
     E = prob.end_quantities(z, prob.end_states(z))
     if len(model.links) > TENSION_SHORTCUT_LINKS and _in_tension(model, prob, smp, E):
@@ -208,11 +232,16 @@ def assess_stability(model: Model, prob: Problem, z: np.ndarray) -> StabilityInf
     scale = 0.0
     for ln in model.links:
         i = ln.index
-        h, v = float(E[i, 8]), float(E[i, 9])
+        h: float | np.ndarray = float(E[i, 8])
+        v: float | np.ndarray = float(E[i, 9])
         if ln.rigid:
             cx, cy = float(E[i, 6] - E[i, 2]), float(E[i, 7] - E[i, 3])
             H = np.zeros((5, 5))
             H[0, 0] = h * cx + v * cy
+            if ln.line is not None:  # a dead line load's second-order work: q Re(exp(i rot) C(1))
+                rot = float(E[i, 0]) - float(ln.kappa_angle(np.array([0.0]))[0])
+                H[0, 0] += float(z[6 * len(model.links) + ln.q_extra]) * float(
+                    (np.exp(1j * rot) * rigid_load_moment(ln, np.array([1.0]))[0]).real)
             Mass = np.zeros((5, 5))
             Mass[0, 0] = ln.ell
             Cl = np.zeros((2, 5))
@@ -226,9 +255,13 @@ def assess_stability(model: Model, prob: Problem, z: np.ndarray) -> StabilityInf
         dpsin = ln.geom.deta(un) + (ln.ell / ln.ei) * irat_n * mn
         ei_min = ln.ei / float(np.max(irat_n))
         scale = max(scale, ln.ei / ln.ell**2)
-        ne = _elements(ln.ell, ei_min, h, v, psin)
+        hn, vn = smp.h[sl], smp.v[sl]
+        big = int(np.argmax(np.hypot(hn, vn)))
+        ne = _elements(ln.ell, ei_min, float(hn[big]), float(vn[big]), psin)
         ug, wg, N, D = _quadratic_rule(ne)
         psi = _hermite(un, psin, dpsin, ug)
+        if ln.line is not None:  # the internal force varies along the link: n(u) at the Gauss points
+            h, v = _forces_at(ln, model, prob, z, smp, sl, psin, ug)
         s = float(prob.disc.shear[i])
         ca, cg = prob.disc.compliance(i)
         c, sn = np.cos(psi), np.sin(psi)
@@ -247,7 +280,8 @@ def assess_stability(model: Model, prob: Problem, z: np.ndarray) -> StabilityInf
             if cg > 0.0:
                 extra.append((np.full_like(psi, 1.0 / cg), nf, sn, -c))
         else:  # elastica, or the thesis' shear model: theta = psi + gamma(psi, h, v) on an inextensible line
-            th = psi + _shear_angles(h, v, psi, s) if s > 0.0 else psi
+            th = psi + _shear_angles(np.broadcast_to(h, psi.shape).copy(), np.broadcast_to(v, psi.shape).copy(),
+                                     psi, s) if s > 0.0 else psi
             g = h * np.cos(th) + v * np.sin(th)
             cx, cy = np.sin(th), -np.cos(th)
             if s > 0.0:

@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 import runpy
 import sys
 
@@ -11,6 +12,7 @@ from reference.frisch_fay import cantilever_tip
 from specs import EXAMPLES
 
 from solver import build_model, solve
+from solver._units import FORCE_UNITS, LENGTH_UNITS
 
 SPECS = sorted(EXAMPLES.glob("*.json"))
 SCRIPTS = sorted(EXAMPLES.glob("*.py"))
@@ -35,12 +37,52 @@ def test_example_solves_and_balances(path):
         for ld in spec["loads"]:
             j = res.joint(ld["joint"])
             lx, ly = ld.get("Fx") or 0.0, ld.get("Fy") or 0.0
+            if ld.get("follower"):  # turned with the joint
+                c, s = math.cos(j.rotation), math.sin(j.rotation)
+                lx, ly = lx * c - ly * s, lx * s + ly * c
             fx, fy = fx + lx, fy + ly
             mz += (ld.get("M") or 0.0) + j.x * ly - j.y * lx
+        dfx, dfy, dmz = _distributed_resultant(spec, res)
+        fx, fy, mz = fx + dfx, fy + dfy, mz + dmz
         scale = 1.0 + max(abs(r.Fx) + abs(r.Fy) for r in res.reactions)
         size = max(max(abs(j.x), abs(j.y)) for j in res.joints)
         assert abs(fx) <= 1e-8 * scale and abs(fy) <= 1e-8 * scale
         assert abs(mz) <= 1e-8 * scale * size
+
+
+def _distributed_resultant(spec: dict, res) -> tuple[float, float, float]:
+    """Force and moment about O of every line load and self-weight, on the result's deformed samples
+    (Simpson's rule; formulas evaluated by the spec's own whitelisted parser)."""
+    from scipy.integrate import simpson
+
+    from solver._expr import parse_formula
+
+    units = spec.get("units", {})
+    per_si = FORCE_UNITS[units.get("force", "N")] / LENGTH_UNITS[units.get("length", "m")]  # N/m per spec unit
+    fx = fy = mz = 0.0
+    for link, lr in zip(spec["links"], res.links, strict=True):
+        ll = link.get("line_load") or {}
+        sec = link.get("section") or {}
+        smp = lr.samples
+        u, x, y = np.asarray(smp.u), np.asarray(smp.x), np.asarray(smp.y)
+
+        def value(v, u=u):  # noqa: ANN001, ANN202
+            return parse_formula(v)(u) if isinstance(v, str) else np.full_like(u, v or 0.0)
+        qx, qy = value(ll.get("qx")), value(ll.get("qy"))
+        if spec.get("gravity") and "rho" in sec:
+            area = sec.get("A", sec.get("b", 0.0) * sec.get("h", 0.0)) * LENGTH_UNITS[units.get("length", "m")] ** 2
+            qx = qx + sec["rho"] * area * spec["gravity"][0] / per_si
+            qy = qy + sec["rho"] * area * spec["gravity"][1] / per_si
+        length = lr.length
+        fx += length * float(simpson(qx, x=u))
+        fy += length * float(simpson(qy, x=u))
+        mz += length * float(simpson(x * qy - y * qx, x=u))
+        p = ll.get("normal") or 0.0
+        if p:  # P (-dy, dx) per deformed length: exact from the end points
+            fx -= p * (y[-1] - y[0])
+            fy += p * (x[-1] - x[0])
+            mz += p * 0.5 * ((x[-1] ** 2 - x[0] ** 2) + (y[-1] ** 2 - y[0] ** 2))
+    return fx, fy, mz
 
 
 @pytest.mark.parametrize("path", SCRIPTS, ids=[p.stem for p in SCRIPTS])
@@ -79,3 +121,11 @@ def test_parallel_mechanism_linear_limit_and_tilt():
     # the thesis: "as dX increases, the rigid link would tilt (A is higher than B)"
     assert big.joint("A").dy > big.joint("B").dy
     assert np.isfinite(big.joint("B").rotation)
+
+
+def test_heavy_column_buckles_at_greenhills_load():
+    spec = json.loads((EXAMPLES / "heavy_column_greenhill.json").read_text())
+    res = solve(spec)
+    found = re.search(r"bifurcation point at load factor ([0-9.]+)", res.message)
+    assert found and res.stability.stable
+    assert float(found.group(1)) == pytest.approx(spec["reference"]["critical_load_factor"], rel=1e-6)

@@ -95,3 +95,43 @@ def test_banded_factorization_matches_dense_lu():
         # backward stable like LAPACK's dense LU: a residual of the same order
         dense = np.linalg.solve(Ap, R)
         assert np.abs(Ap @ X - R).max() <= 100 * np.abs(Ap @ dense - R).max() + 1e-13
+
+
+def _loaded_sixbar(rigid: bool = False) -> dict:
+    """The six-bar with every kind of distributed and follower load: a varying dead load, a follower pressure
+    (on a link with a dead load as well), self-weight, and a follower force at a free joint."""
+    spec = sixbar(Fy=0.8)
+    spec["gravity"] = [0.0, -9.81]
+    spec["links"][0]["line_load"] = {"qx": "0.4*(1-u)", "qy": "-0.3*sin(pi*u)"}
+    spec["links"][1]["line_load"] = {"normal": 0.9, "qy": 0.2}
+    spec["links"][3]["line_load"] = {"normal": -0.6}
+    spec["links"][4].pop("EI")
+    spec["links"][4]["section"] = {"E": 30.0, "b": 0.1, "h": 0.1, "rho": 5.0}
+    spec["loads"].append({"joint": "J3", "Fx": 0.3, "Fy": -0.5, "follower": True})
+    if rigid:
+        spec["links"][2] = {"id": "L3", "start": "J5", "end": "J3", "rigid": True, "line_load": {"qx": -0.7}}
+    return spec
+
+
+@pytest.mark.parametrize("rigid", [False, True])
+def test_line_and_follower_load_jacobian(rigid):
+    _fd_check(build_model(_loaded_sixbar(rigid)), (2, 3, 1, 2, 1))
+
+
+def test_line_load_jacobian_under_simo_reissner():
+    spec = _loaded_sixbar()
+    for ln in spec["links"]:
+        ln["EA"], ln["GA"] = 40.0, 25.0
+    model = build_model(spec)
+    nl = len(model.links)
+    disc = Discretization((2, 2, 1, 2, 1), (10,) * nl, (0.0,) * nl, INTEGRATORS["dop853"],
+                          tuple((1.0 / 40.0 * model.F_ref, 1.0 / 25.0 * model.F_ref) for _ in range(nl)))
+    prob = Problem(model, disc)
+    z = prob.initial_guess() + 0.05 * np.random.default_rng(5).standard_normal(prob.n)
+    G, J, ok = prob.residual_jacobian(z, 0.7)
+    eps = 1e-6
+    fd = np.column_stack([(prob.residual_jacobian(z + eps * e, 0.7, jacobian=False)[0]
+                           - prob.residual_jacobian(z - eps * e, 0.7, jacobian=False)[0]) / (2 * eps)
+                          for e in np.eye(prob.n)])
+    assert ok
+    np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-7)

@@ -21,6 +21,9 @@ const STYLE = `
 .link-def.stale{stroke-dasharray:6 4;opacity:.45}
 .link-def.failed{stroke:#b0b0b0;stroke-dasharray:4 4}
 .link-def.unstable{stroke:#ef6c00;stroke-dasharray:10 3}
+.dist{stroke:#2b7bb9;stroke-width:1.3}
+.dist.follower{stroke:#8e44ad}
+.dist-head{fill:#2b7bb9}
 .joint-def.unstable{fill:#ef6c00}
 .band{stroke-width:9;stroke-linecap:round;opacity:.9}
 .band.stale{opacity:.3}
@@ -209,6 +212,52 @@ function loadGlyph(view, spec, load, index, units, fref, selected, slot) {
     <text class="${cls}" data-kind="load" data-index="${index}" x="${lx.toFixed(1)}" y="${ly.toFixed(1)}">${text}</text></g>`;
 }
 
+/**
+ * A distributed load drawn along a link's undeformed line `pts` ([[x, y], ...], spec units): arrows of the
+ * dead load's direction where qx, qy are numbers (formulas are named in the label only), arrows along the
+ * left normal for a follower pressure, and a label. No numerics: the values are the spec's own.
+ */
+function lineLoadGlyph(view, link, pts, units, weighted) {
+  const ll = link.line_load || {};
+  const num = (v) => (typeof v === "number" ? v : 0);
+  const dead = [num(ll.qx), num(ll.qy)];
+  const normal = typeof ll.normal === "number" ? ll.normal : 0;
+  const labels = [];
+  if (ll.qx != null) labels.push(`qx = ${typeof ll.qx === "number" ? fmt(ll.qx, 4) : ll.qx}`);
+  if (ll.qy != null) labels.push(`qy = ${typeof ll.qy === "number" ? fmt(ll.qy, 4) : ll.qy}`);
+  if (normal) labels.push(`p = ${fmt(normal, 4)} (follower)`);
+  if (weighted) labels.push("self-weight");
+  if (!labels.length || pts.length < 2) return "";
+  const parts = [];
+  const n = 7;
+  const scr = pts.map((p) => view.toScreen(p[0], p[1]));
+  const cum = [0];
+  for (let k = 1; k < scr.length; k++) cum.push(cum[k - 1] + Math.hypot(scr[k][0] - scr[k - 1][0], scr[k][1] - scr[k - 1][1]));
+  const at = (frac) => { // point and tangent at a fraction of the drawn length
+    const target = frac * cum[cum.length - 1];
+    let k = 1;
+    while (k < cum.length - 1 && cum[k] < target) k++;
+    const a = scr[k - 1], b = scr[k], w = (target - cum[k - 1]) / ((cum[k] - cum[k - 1]) || 1);
+    return [[a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])], [b[0] - a[0], b[1] - a[1]]];
+  };
+  const dmag = Math.hypot(...dead);
+  for (let k = 0; k < n; k++) {
+    const [c, t] = at((k + 0.5) / n);
+    const tn = Math.hypot(...t) || 1;
+    const dirs = [];
+    if (dmag > 0) dirs.push([dead[0] / dmag, -dead[1] / dmag, "dist"]);
+    if (normal) dirs.push([(Math.sign(normal) * t[1]) / tn, (-Math.sign(normal) * t[0]) / tn, "dist follower"]);
+    for (const [dx, dy, cls] of dirs) {
+      const tail = [c[0] - 18 * dx, c[1] - 18 * dy];
+      parts.push(`<line class="${cls}" x1="${tail[0].toFixed(1)}" y1="${tail[1].toFixed(1)}" x2="${c[0].toFixed(1)}" y2="${c[1].toFixed(1)}"/>`);
+      parts.push(arrowHead(c, [dx, dy], "dist-head", 6));
+    }
+  }
+  const mid = at(0.5)[0];
+  return `<g class="line-load" data-testid="line-load-${esc(link.id)}">${parts.join("")}
+    <text class="load-label" x="${(mid[0] + 8).toFixed(1)}" y="${(mid[1] + 26).toFixed(1)}">${esc(labels.join(", "))} ${esc(units.force)}/${esc(units.length)}</text></g>`;
+}
+
 function legend(view, mmax, units, scale, banner) {
   const x = view.w - 190, y = 22;
   let out = "";
@@ -284,6 +333,8 @@ export function renderSVG(scene) {
     const d = poly(view, pts);
     out.push(`<polyline class="link-und${isSel("link", i) ? " sel" : ""}" data-testid="link-${esc(link.id)}" points="${d}"/>`);
     out.push(`<polyline class="link-hit" data-kind="link" data-index="${i}" points="${d}"/>`);
+    const weighted = Array.isArray(spec.gravity) && link.section && link.section.rho != null;
+    if (link.line_load || weighted) out.push(lineLoadGlyph(view, link, pts, units, weighted));
   });
 
   // deformed shape: moment band, red centre line, deformed joints

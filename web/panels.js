@@ -25,6 +25,7 @@ export function describeLoad(load, u) {
   const unit = { Fx: u.force, Fy: u.force, M: u.moment, dx: u.length, dy: u.length, rotation: "rad" };
   const parts = loadFields(load).map((f) => `${f} ${fmt(load[f], 4)} ${unit[f]}`);
   if (load.unknown && load.unknown.length) parts.push(`unknown ${load.unknown.join(", ")}`);
+  if (load.follower) parts.push("follower");
   return parts.join(", ") || "(empty)";
 }
 
@@ -55,7 +56,7 @@ export function renderOutline(container, store, errors) {
       `(${fmt(j.x, 4)}, ${fmt(j.y, 4)}) ${j.type === "revolute" ? "pin" : ""} ${supportOf(j) === "none" ? "" : SUPPORTS[supportOf(j)]}`))),
     h("h4", {}, `Links (${spec.links.length})`),
     h("ul", {}, spec.links.map((l, i) => item("link", i, l.id,
-      `${l.start}→${l.end} ${l.shape?.type && l.shape.type !== "straight" ? l.shape.type : ""}`))),
+      `${l.start}→${l.end} ${l.shape?.type && l.shape.type !== "straight" ? l.shape.type : ""}${l.line_load ? " · line load" : ""}`))),
     h("h4", {}, `Loads (${spec.loads.length})`),
     h("ul", {}, spec.loads.map((ld, i) => item("load", i, `@${ld.joint}`, describeLoad(ld, u)))),
   );
@@ -196,7 +197,35 @@ function shapeRows(f, link, i, u) {
 
 const SECTION_FIELDS = [
   ["E", "modulus"], ["I", "inertia"], ["b", "length"], ["h", "length"], ["A", "area"], ["G", "modulus"], ["nu", ""], ["kappa", ""], ["c", "length"],
+  ["rho", "kg/m³ (SI)"],
 ];
+
+/** A number, or a formula in u kept as text (the solver parses it; blank: not given). */
+function numberOrFormula(v) {
+  const t = v.trim(), n = Number(t);
+  return t === "" ? null : Number.isFinite(n) ? n : t;
+}
+
+function lineLoadRows(f, link, i, u) {
+  const ll = link.line_load || {};
+  const perLength = `${u.force}/${u.length}`;
+  const setLL = (key, parse) => (s, v) => {
+    const l = s.links[i];
+    l.line_load = { ...(l.line_load || {}) };
+    setOpt(l.line_load, key, parse(v));
+    if (!Object.keys(l.line_load).length) delete l.line_load;
+  };
+  const rows = [
+    h("h4", {}, "Distributed load"),
+    f.text(`line load qx (${perLength}, or a formula in u)`, "line_load.qx", ll.qx ?? "", setLL("qx", numberOrFormula)),
+    f.text(`line load qy (${perLength}, or a formula in u)`, "line_load.qy", ll.qy ?? "", setLL("qy", numberOrFormula)),
+  ];
+  if (!link.rigid) {
+    rows.push(f.number("follower pressure (left normal)", "line_load.normal", ll.normal, perLength,
+      setLL("normal", (v) => v)));
+  }
+  return rows;
+}
 
 function linkForm(f, store, i, u) {
   const link = store.spec.links[i];
@@ -218,7 +247,7 @@ function linkForm(f, store, i, u) {
   if (mode === "EI" || (mode === "rigid" && link.EI != null)) rows.push(f.number("EI", "EI", link.EI, u.EI, (s, v) => setOpt(s.links[i], "EI", v)));
   if (mode === "section") {
     for (const [key, unitKey] of SECTION_FIELDS) {
-      rows.push(f.number(key, `section.${key}`, link.section[key], unitKey ? u[unitKey] : "", (s, v) => setOpt(s.links[i].section, key, v)));
+      rows.push(f.number(key, `section.${key}`, link.section[key], unitKey ? (u[unitKey] ?? unitKey) : "", (s, v) => setOpt(s.links[i].section, key, v)));
     }
   }
   if (mode !== "rigid") {
@@ -226,6 +255,7 @@ function linkForm(f, store, i, u) {
     rows.push(f.number("EA (axial)", "EA", link.EA, u.force, (s, v) => setOpt(s.links[i], "EA", v)));
     rows.push(f.number("GA (shear, κGA)", "GA", link.GA, u.force, (s, v) => setOpt(s.links[i], "GA", v)));
   }
+  rows.push(...lineLoadRows(f, link, i, u));
   rows.push(...shapeRows(f, link, i, u));
   rows.push(f.number("length", "length", link.length, u.length, (s, v) => setOpt(s.links[i], "length", v)));
   rows.push(f.text("taper I(u)/I(0)", "taper", link.taper ?? "", (s, v) => {
@@ -255,6 +285,7 @@ function loadForm(f, store, i, u) {
           }),
         }), k))))
       : null,
+    f.check("follower (Fx, Fy turn with the joint)", "follower", ld.follower === true, (s, v) => setOpt(s.loads[i], "follower", v ? true : null)),
     h("p", { class: "muted" }, "Leave a field empty when it is not given. A force and a prescribed motion of the same direction exclude each other."),
   ];
 }
@@ -272,6 +303,10 @@ function specForm(f, store, u) {
       (s, v) => setOpt(s, "analysis", v === "forward" ? null : v)),
     f.select("length unit", "units.length", u.length, { m: "m", cm: "cm", mm: "mm", um: "µm", in: "in" }, (s, v) => (s.units = { ...s.units, length: v })),
     f.select("force unit", "units.force", u.force, { N: "N", kN: "kN", mN: "mN", uN: "µN", lbf: "lbf" }, (s, v) => (s.units = { ...s.units, force: v })),
+    f.text("gravity gx, gy (m/s², SI; self-weight of links with section ρ)", "gravity", (s0.gravity || []).join(", "), (s, v) => {
+      const parts = v.split(",").map((t) => t.trim()).filter((t) => t !== "");
+      setOpt(s, "gravity", parts.length === 2 && parts.every((t) => Number.isFinite(Number(t))) ? parts.map(Number) : null);
+    }),
     h("h4", {}, "Solver"),
     f.select("method", "solver.method", sv.method || "gmsm", { gmsm: "gmsm (multiple shooting)", gsm: "gsm (single shooting)", "bounded-gn": "bounded-gn" }, setSolver("method")),
     f.number("tol", "solver.tol", sv.tol, "", setSolver("tol")),

@@ -16,7 +16,7 @@ export const isUnstable = (r) => r && r.status === "converged" && r.stability !=
 
 function stabilityText(r) {
   const st = r.stability;
-  if (st == null) return "–";
+  if (st == null) return r.status === "converged" ? "not assessed (off, inverse, or follower loads: see the message)" : "–";
   const low = st.lowest_eigenvalue == null ? "" : ` · lowest eigenvalue ${fmt(st.lowest_eigenvalue, 4)} ${unitsOf(r).force}`;
   return `${st.stable ? "stable" : st.critical ? "critical" : `UNSTABLE, ${st.negative_modes} negative mode(s)`}${low}`;
 }

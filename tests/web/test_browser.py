@@ -142,6 +142,15 @@ def wait_current(pg) -> None:
     pg.wait_for_function("!window.cmech.busy() && window.cmech.resultIsCurrent()", timeout=TIMEOUT)
 
 
+def open_spec_file(pg, path: Path, spec: dict) -> Path:
+    """Write ``spec`` to ``path`` and open it with the editor's file input (as Open does)."""
+    path.write_text(json.dumps(spec))
+    wait_current(pg)
+    pg.set_input_files(tid("file-input"), str(path))
+    pg.wait_for_function(f"window.cmech.spec().name === {json.dumps(spec['name'])}", timeout=TIMEOUT)
+    return path
+
+
 def click_world(pg, x: float, y: float, **kw) -> None:
     cx, cy = pg.evaluate("([x, y]) => window.cmech.toClient(x, y)", [x, y])
     pg.mouse.click(cx, cy, **kw)
@@ -394,11 +403,7 @@ def test_unstable_equilibrium_is_marked(page, tmp_path):
             "joints": [{"id": "J1", "x": 0.0, "y": 0.0, "ground": "fixed"}, {"id": "J2", "x": 1.0, "y": 0.0}],
             "links": [{"id": "L1", "start": "J1", "end": "J2", "EI": 1.0}],
             "loads": [{"joint": "J2", "Fx": -P}], "solver": {"stable_path": False}}
-    path = tmp_path / "column.json"
-    path.write_text(json.dumps(spec))
-    wait_current(page)
-    page.set_input_files(tid("file-input"), str(path))
-    page.wait_for_function("window.cmech.spec().name === 'column above the Euler load'", timeout=TIMEOUT)
+    path = open_spec_file(page, tmp_path / "column.json", spec)
     page.click(tid("solve"))
     wait_current(page)
     assert "UNSTABLE" in page.text_content(tid("status"))
@@ -416,3 +421,30 @@ def test_unstable_equilibrium_is_marked(page, tmp_path):
     assert "bifurcation" in page.text_content(tid("status-message"))
     res = page.evaluate("window.cmech.result()")
     assert res["stability"]["stable"] is True and abs(res["joints"][1]["dy"]) > 0.1
+
+
+def test_line_load_and_follower_force(page, base_url, tmp_path):
+    # a cantilever given a varying line load in the link panel, then a follower tip force in the load panel;
+    # the canvas draws the distributed load and the answer is the API's for the same spec
+    spec = {"name": "cantilever, line load",
+            "joints": [{"id": "A", "x": 0.0, "y": 0.0, "ground": "fixed"}, {"id": "B", "x": 1.0, "y": 0.0}],
+            "links": [{"id": "L1", "start": "A", "end": "B", "EI": 1.0}],
+            "loads": [{"joint": "B", "Fy": 0.5}]}
+    open_spec_file(page, tmp_path / "cantilever.json", spec)
+    page.click(tid("item-link-0"))
+    page.fill(tid("prop-line_load.qy"), "-2*(1-u)")
+    page.press(tid("prop-line_load.qy"), "Enter")
+    page.wait_for_function("window.cmech.spec().links[0].line_load?.qy === '-2*(1-u)'", timeout=TIMEOUT)
+    assert page.locator(tid("line-load-L1")).count() == 1
+    assert "qy = -2*(1-u)" in page.text_content(tid("line-load-L1"))
+    page.click(tid("item-load-0"))
+    page.check(tid("prop-follower"))
+    page.wait_for_function("window.cmech.spec().loads[0].follower === true", timeout=TIMEOUT)
+    page.click(tid("solve"))
+    wait_current(page)
+    shown = page.evaluate("window.cmech.result()")
+    code, ref = _post_json(f"{base_url}/api/solve", page.evaluate("window.cmech.spec()"))
+    assert code == 200 and ref["status"] == "converged"
+    assert shown["joints"][1]["dy"] == pytest.approx(ref["joints"][1]["dy"], abs=1e-12)
+    assert "not conservative" in page.text_content(tid("status-message"))
+    assert "not assessed" in page.text_content(tid("status-stability"))
