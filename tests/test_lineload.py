@@ -127,6 +127,19 @@ def test_self_weight_equals_the_same_line_load():
     assert r1.reactions[0].Fy == pytest.approx(weight * 40.0, rel=1e-12)
 
 
+def test_hanging_bar_stretches_under_its_weight():
+    """An extensible bar hanging from a clamp: its tip drops by w L^2 / (2 EA), and the axial force is w (L - s)."""
+    w, EA = 3.0, 200.0
+    spec = {"joints": [{"id": "A", "x": 0.0, "y": 0.0, "ground": "fixed"}, {"id": "B", "x": 0.0, "y": -1.0}],
+            "links": [{"id": "L1", "start": "A", "end": "B", "EI": 1.0, "EA": EA, "line_load": {"qy": -w}}],
+            "solver": {"tol": 1e-11, "model": "extensible"}}
+    r = solve(spec)
+    assert r.converged and r.links[0].model == "extensible"
+    assert _tip(r)[1] == pytest.approx(-1.0 - w / (2 * EA), rel=1e-10)
+    smp = r.links[0].samples
+    np.testing.assert_allclose(smp.N, w * (1.0 - np.asarray(smp.u)), atol=1e-10)
+
+
 def test_gravity_without_any_mass_is_an_error():
     spec = cantilever()
     spec["gravity"] = [0.0, -9.81]
@@ -220,6 +233,23 @@ def test_follower_pressure_against_solve_bvp(pressure):
     # the pressure's resultant P (-dy, dx) over the chord of the deformed link balances the support
     x, y = _tip(r)
     assert (r.reactions[0].Fx, r.reactions[0].Fy) == pytest.approx((pressure * y, -pressure * x), abs=1e-9)
+
+
+@pytest.mark.parametrize("pressure", [0.7, -0.7])
+def test_pressure_on_a_pinned_circular_arch_is_moment_free(pressure):
+    """The funicular of a uniform normal pressure is a circle: a pinned circular arch carries it by the
+    hoop force N = -P R alone (here the arch bulges below its chord, so its left normal points inward)."""
+    sweep = 1.2
+    radius = 0.5 / math.sin(sweep / 2)
+    spec = {"joints": [{"id": "A", "x": 0.0, "y": 0.0, "ground": "fixed", "type": "revolute"},
+                       {"id": "B", "x": 1.0, "y": 0.0, "ground": "fixed", "type": "revolute"}],
+            "links": [{"id": "L1", "start": "A", "end": "B", "EI": 1.0, "shape": {"type": "arc", "sweep": sweep},
+                       "line_load": {"normal": pressure}}], "solver": {"tol": 1e-11}}
+    r = solve(spec)
+    smp = r.links[0].samples
+    assert r.converged and max(smp.y) <= 1e-12  # (below the chord)
+    assert max(abs(m) for m in smp.M) < 1e-12 and max(abs(v) for v in smp.V) < 1e-12
+    np.testing.assert_allclose(smp.N, -pressure * radius, rtol=1e-12)
 
 
 def test_follower_spec_errors():
