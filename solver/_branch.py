@@ -33,7 +33,7 @@ import scipy.linalg
 
 from ._continuation import CONT_MAX_ITER, CONT_MIN_DAMPING, INTERMEDIATE_RESIDUAL, angle_jump, gap
 from ._methods import IterationResult, iterate
-from ._shooting import Problem, solve_linear
+from ._shooting import Problem
 from ._stability import StabilityInfo, assess_stability
 
 __all__ = ["follow_stable_path", "critical_test", "null_vectors", "illinois_root", "PathReport", "CriticalPoint",
@@ -147,7 +147,7 @@ def follow_stable_path(run, prob: Problem, z0: np.ndarray, lam_end: float = 1.0)
         report.result.message = "no finite Jacobian at zero load"
         return report
     try:
-        t = solve_linear(J, rhs)
+        t = prob.solve_jacobian(J, rhs)
     except np.linalg.LinAlgError:
         report.result.message = "singular Jacobian at zero load"
         return report
@@ -250,7 +250,7 @@ def _tangent(prob: Problem, r: IterationResult, rhs: np.ndarray, old: np.ndarray
     if lam is not None or J is None or J.shape[0] != prob.n:
         _, J, _ = prob.residual_jacobian(r.z, 1.0 if lam is None else lam, loads)
     try:
-        return solve_linear(J, rhs)  # type: ignore[arg-type]
+        return prob.solve_jacobian(J, rhs)  # type: ignore[arg-type]
     except np.linalg.LinAlgError:
         return old
 

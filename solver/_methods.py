@@ -106,7 +106,7 @@ def iterate(method: Method, system: System, z0: np.ndarray, tol: float, max_iter
     min_damping : float
         Smallest step fraction the line search tries before giving up.
     """
-    n = system.asm[12].shape[0] + (1 if system.border[0] else 0)  # (J0 of the assembly, plus the border)
+    n = system.asm[16][1].shape[0] + (1 if system.border[0] else 0)  # (the band layout's order, plus the border)
     if z0.shape != (n,):
         raise ValueError(f"a start of {z0.shape} unknowns for a system of {n}: a state of another discretization")
     if bounds is None:

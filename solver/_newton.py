@@ -27,7 +27,18 @@ import time
 import numpy as np
 from numba import njit, objmode
 
-from ._shooting import _all_flows, _assemble, grown_ok, maxabs, maxabs_masked, solve_system
+from ._shooting import (
+    JAC_BAND,
+    JAC_DENSE,
+    JAC_NONE,
+    _all_flows,
+    _assemble,
+    grown_ok,
+    jacobian_times,
+    maxabs,
+    maxabs_masked,
+    solve_system,
+)
 
 __all__ = ["CORRECTIONS", "SEARCHES", "STATUS_MESSAGES", "run_iteration", "bvls", "evaluate"]
 
@@ -65,7 +76,8 @@ def _now() -> float:  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def evaluate(y, jac, flow, asm, load_base, load_dir, border):  # pragma: no cover - compiled
-    """Residual (m,), Jacobian (m, m) (empty unless ``jac``), finiteness, and the
+    """Residual (m,), Jacobian (empty for ``jac`` :data:`~solver._shooting.JAC_NONE`; dense (m, m), or band
+    storage for :data:`~solver._shooting.JAC_BAND` on a large unbordered problem), finiteness, and the
     segment end states (K, 4) at ``y``.
 
     ``flow`` and ``asm`` are a problem's compiled-argument tuples, ``load_base``
@@ -77,8 +89,8 @@ def evaluate(y, jac, flow, asm, load_base, load_dir, border):  # pragma: no cove
     load = load_base.copy()
     if active:
         load += y[n] * load_dir
-    y1, S, _, ok = _all_flows(z, jac, False, *flow)
-    G, J = _assemble(z, y1, S, load, jac, *asm)
+    y1, S, _, ok = _all_flows(z, jac != JAC_NONE, False, *flow)
+    G, J = _assemble(z, y1, S, load, JAC_DENSE if active and jac != JAC_NONE else jac, *asm)
     if active:
         Ga = np.empty(n + 1)
         Ga[:n] = G
@@ -230,7 +242,8 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
     """
     y = y0.copy()
     full = True
-    G, J, ok, y1 = evaluate(y, True, flow, asm, load_base, load_dir, border)
+    jm = JAC_BAND if kind == 0 else JAC_DENSE  # (least squares and BVLS work on the dense J)
+    G, J, ok, y1 = evaluate(y, jm, flow, asm, load_base, load_dir, border)
     y1_start = y1
     if not ok:
         return y, OVERFLOW, 0, np.inf, False, J, y1_start, y1
@@ -248,15 +261,15 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
             dy *= MAX_ANGLE_STEP / big
             full = False
         f0 = _merit(G)
-        slope = min(float(G @ (J @ dy)), -1e-300)
+        slope = min(float(G @ jacobian_times(J, dy, asm[16])), -1e-300)
         beta = 0.0
         Gn, Jn, y1n = G, J, y1
         if search == 1:
             # thesis 2.2.1: three trial steps, the parabola's minimum in [b1, b3], else the best trial
             b1, b2, b3 = QUAD_BETAS
-            f1 = _merit(evaluate(y + b1 * dy, False, flow, asm, load_base, load_dir, border)[0])
-            f2 = _merit(evaluate(y + b2 * dy, False, flow, asm, load_base, load_dir, border)[0])
-            f3 = _merit(evaluate(y + b3 * dy, False, flow, asm, load_base, load_dir, border)[0])
+            f1 = _merit(evaluate(y + b1 * dy, JAC_NONE, flow, asm, load_base, load_dir, border)[0])
+            f2 = _merit(evaluate(y + b2 * dy, JAC_NONE, flow, asm, load_base, load_dir, border)[0])
+            f3 = _merit(evaluate(y + b3 * dy, JAC_NONE, flow, asm, load_base, load_dir, border)[0])
             if np.isfinite(f1) and np.isfinite(f2) and np.isfinite(f3):
                 best, bestf = 0.0, f0
                 if f1 < bestf:
@@ -272,17 +285,17 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
                 if curv > 0:
                     vert = 0.5 * (b1 + b2) - d12 / (2.0 * curv)
                     vert = min(max(vert, b1), b3)
-                    fv = _merit(evaluate(y + vert * dy, False, flow, asm, load_base, load_dir, border)[0])
+                    fv = _merit(evaluate(y + vert * dy, JAC_NONE, flow, asm, load_base, load_dir, border)[0])
                     if fv < bestf:
                         best, bestf = vert, fv
                 if best > 0.0:
-                    Gn, Jn, okn, y1n = evaluate(y + best * dy, True, flow, asm, load_base, load_dir, border)
+                    Gn, Jn, okn, y1n = evaluate(y + best * dy, jm, flow, asm, load_base, load_dir, border)
                     if okn:
                         beta = best
         if beta == 0.0:
             b = 1.0
             while b >= min_damping:
-                Gn, Jn, okn, y1n = evaluate(y + b * dy, True, flow, asm, load_base, load_dir, border)
+                Gn, Jn, okn, y1n = evaluate(y + b * dy, jm, flow, asm, load_base, load_dir, border)
                 if okn and _merit(Gn) <= f0 + ARMIJO * b * slope:
                     beta = b
                     break

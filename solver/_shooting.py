@@ -57,7 +57,8 @@ from ._series import DEFAULT_GAUSS_POINTS, flow_segments_series, gauss_rule
 from ._shapes import gauss_legendre_panels
 
 __all__ = ["Discretization", "Problem", "System", "Samples", "problem_for", "sampling_problem", "FIELD_SAMPLES",
-           "DENSE_LIMIT", "solve_linear", "maxabs", "maxabs_masked"]
+           "DENSE_LIMIT", "solve_linear", "maxabs", "maxabs_masked", "JAC_NONE", "JAC_DENSE", "JAC_BAND",
+           "jacobian_times", "dense_from_band"]
 
 DENSE_LIMIT = 400
 SINGULAR_GROWTH = 1e12  # |x| / (1 + |rhs|) beyond this means a singular Jacobian
@@ -359,6 +360,12 @@ class Problem:
             band = m.static[key] = _band_layout(J0, end_rows, self.end_cols, self.match_rows, match_cols,
                                                 extra_pattern)
         self.band = band
+        J0B = np.zeros((0, 0))
+        if band[0]:  # the constant part in band storage; the dense J0 is not kept
+            r_, c_ = np.nonzero(J0)
+            J0B = np.zeros((self.n, band_width(band)))
+            J0B[band[5][r_], band[6][c_] - band[5][r_] + band[3]] = J0[r_, c_]
+            J0 = np.zeros((0, 0))
         be = scipy.sparse.csr_matrix(m.BE)  # the residual's GCM rows by their nonzeros: O(nnz), not O(rows links)
         bx = scipy.sparse.csr_matrix(m.BX) if m.BX.size else scipy.sparse.csr_matrix((nr, 0))
         sparse_rows = (be.indptr.astype(np.int64), be.indices.astype(np.int64), be.data.astype(float),
@@ -369,7 +376,7 @@ class Problem:
                           self.match_segs.astype(np.int64), self.match_next.astype(np.int64),
                           self.match_rows.astype(np.int64), match_cols.astype(np.int64), J0, B_end, end_rows,
                           self.end_cols.astype(np.int64), self.band, sparse_rows, line_terms, line_data, fol_terms,
-                          fol_data)
+                          fol_data, J0B)
         tab = self.disc.tableau
         gn, gw = gauss_rule(DEFAULT_GAUSS_POINTS if tab.series else 1)
         curv = np.ascontiguousarray(self.aux[:, 0, 0, 0]) if len(self.el) else np.zeros(0)
@@ -523,8 +530,23 @@ class Problem:
         w = m.load_values if loads is None else loads
         y1, S, _, ok = _all_flows(z, jacobian, False, *self._flow_args)
         self._remember(z.tobytes(), y1)
-        G, J = _assemble(z, y1, S, lam * (m.BL @ w), jacobian, *self._asm_args)
+        G, J = _assemble(z, y1, S, lam * (m.BL @ w), JAC_DENSE if jacobian else JAC_NONE, *self._asm_args)
         return G, (J if jacobian else None), bool(ok) and maxabs(G) < np.inf
+
+    def dense_jacobian(self, J: np.ndarray) -> np.ndarray:
+        """A Jacobian of the compiled iterations (band storage for large problems) as a dense (n, n) array."""
+        return J if J.shape[0] == J.shape[1] else dense_from_band(J, self.band)
+
+    def solve_jacobian(self, J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """``J^-1 rhs`` for a Jacobian of the compiled iterations (band storage or dense), growth-checked
+        as :func:`solve_linear`; raises ``numpy.linalg.LinAlgError`` when singular."""
+        if J.shape[0] != J.shape[1] or self.band[0]:
+            try:
+                x = solve_system(J, np.ascontiguousarray(rhs, dtype=float), self.band)
+            except Exception as exc:  # noqa: BLE001 - numba raises a generic error for singular matrices
+                raise np.linalg.LinAlgError("singular Jacobian") from exc
+            return _checked(x, rhs)
+        return solve_linear(J, rhs)
 
     # ---------------------------------------------------------------- results
     def samples(self, z: np.ndarray) -> Samples:
@@ -762,12 +784,65 @@ def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps
     return y1, S, path, ok
 
 
+JAC_NONE, JAC_DENSE, JAC_BAND = 0, 1, 2  # what _assemble forms: no Jacobian, dense, band storage where the layout says
+
+
+def band_width(band: tuple) -> int:
+    """Columns of the band storage of a layout: ``2 kl + ku + 1`` (room for partial pivoting's fill)."""
+    return int(2 * band[3] + band[4] + 1)
+
+
+@njit(cache=True, nogil=True)
+def _put(J, banded, row_pos, col_pos, kl, r, col, val):  # pragma: no cover - compiled
+    """``J[r, col] += val`` in dense or band storage (row ``row_pos[r]``, column ``col_pos[col] - row + kl``)."""
+    if banded:
+        i = row_pos[r]
+        J[i, col_pos[col] - i + kl] += val
+    else:
+        J[r, col] += val
+
+
+@njit(cache=True, nogil=True)
+def dense_from_band(AB, band):  # pragma: no cover - compiled
+    """The dense (n, n) Jacobian of band storage ``AB`` (n, 2 kl + ku + 1) of the layout ``band``."""
+    n = AB.shape[0]
+    perm, rows, kl = band[1], band[2], band[3]
+    J = np.zeros((n, n))
+    for i in range(n):
+        for b in range(AB.shape[1]):
+            j = i + b - kl
+            if 0 <= j < n and AB[i, b] != 0.0:
+                J[rows[i], perm[j]] = AB[i, b]
+    return J
+
+
+@njit(cache=True, nogil=True)
+def jacobian_times(J, x, band):  # pragma: no cover - compiled
+    """``J @ x`` for a Jacobian in dense or band storage."""
+    n = x.shape[0]
+    if J.shape[0] == J.shape[1]:
+        return J @ x
+    perm, rows, kl = band[1], band[2], band[3]
+    out = np.zeros(n)
+    for i in range(n):
+        acc = 0.0
+        for b in range(J.shape[1]):
+            j = i + b - kl
+            if 0 <= j < n:
+                acc += J[i, b] * x[perm[j]]
+        out[rows[i]] = acc
+    return out
+
+
 @njit(cache=True, nogil=True)
 def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_seg, match_segs, match_next,
               match_rows, match_cols, J0, B_end, end_rows, end_cols, band, sparse_rows, line_terms, line_data,
-              fol_terms, fol_data):  # pragma: no cover - compiled
-    """Residual ``G`` (n,) and, when ``jac``, Jacobian ``J`` (n, n); see the block
-    structure in the module docstring.  ``load`` is ``lam B_L w`` (nr,).
+              fol_terms, fol_data, J0B):  # pragma: no cover - compiled
+    """Residual ``G`` (n,) and, by ``jac`` (:data:`JAC_NONE`, :data:`JAC_DENSE`, :data:`JAC_BAND`), the
+    Jacobian: dense ``J`` (n, n), or (:data:`JAC_BAND` on a problem whose layout ``band`` is used) its band
+    storage (n, 2 kl + ku + 1) in the layout's order (``J0B`` the constant part; ``J0`` is then empty), so
+    that a large chain or ladder costs O(n b) per evaluation; see the block structure in the module
+    docstring.  ``load`` is ``lam B_L w`` (nr,).
 
     The two nonlinear kinds of terms of the GCM rows (see :class:`solver._model.Model`):
     ``line_terms`` (T, 2) ``(row, link)`` with ``line_data`` (T, 6) ``(cx, cy, q column, H1x, H1y, P)``,
@@ -810,9 +885,16 @@ def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_s
     for mm in range(match_segs.shape[0]):
         for i in range(4):
             G[match_rows[mm, i]] = z[match_next[mm, i]] - y1[match_segs[mm], i]
-    if not jac:
+    if jac == JAC_NONE:
         return G, np.empty((0, 0))
-    J = J0.copy()
+    banded = jac == JAC_BAND and band[0]
+    row_pos, col_pos, kl = band[5], band[6], band[3]
+    if banded:
+        J = J0B.copy()
+    elif J0.shape[0] == n:
+        J = J0.copy()
+    else:
+        J = dense_from_band(J0B, band)
     ncol = end_cols.shape[1]
     for i in range(nl):
         seg = last_seg[i]
@@ -826,22 +908,23 @@ def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_s
                 acc = 0.0
                 for q in range(4):
                     acc += B_end[i, r, q] * S[seg, q, col]
-                J[r, end_cols[i, col]] += acc
+                _put(J, banded, row_pos, col_pos, kl, r, end_cols[i, col], acc)
     for t in range(line_terms.shape[0]):
         r, i = line_terms[t, 0], line_terms[t, 1]
         cx, cy, qc, H1x, H1y, p = line_data[t, 0], line_data[t, 1], int(line_data[t, 2]), line_data[t, 3], \
             line_data[t, 4], line_data[t, 5]
         q = z[qc]
         seg = last_seg[i]
-        J[r, qc] += (cx * (H1x + p * (y1[seg, 3] - z[link_cols[i, 3]]))
-                     + cy * (H1y - p * (y1[seg, 2] - z[link_cols[i, 2]])))
+        _put(J, banded, row_pos, col_pos, kl, r, qc, cx * (H1x + p * (y1[seg, 3] - z[link_cols[i, 3]]))
+             + cy * (H1y - p * (y1[seg, 2] - z[link_cols[i, 2]])))
         if p != 0.0:
             qp = q * p
-            J[r, link_cols[i, 3]] -= cx * qp
-            J[r, link_cols[i, 2]] += cy * qp
+            _put(J, banded, row_pos, col_pos, kl, r, link_cols[i, 3], -cx * qp)
+            _put(J, banded, row_pos, col_pos, kl, r, link_cols[i, 2], cy * qp)
             for col in range(ncol):
                 if end_cols[i, col] >= 0:
-                    J[r, end_cols[i, col]] += qp * (cx * S[seg, 3, col] - cy * S[seg, 2, col])
+                    _put(J, banded, row_pos, col_pos, kl, r, end_cols[i, col],
+                         qp * (cx * S[seg, 3, col] - cy * S[seg, 2, col]))
     for t in range(fol_terms.shape[0]):
         r, fc, gc, i, e = fol_terms[t, 0], fol_terms[t, 1], fol_terms[t, 2], fol_terms[t, 3], fol_terms[t, 4]
         cx, cy = fol_data[t, 0], fol_data[t, 1]
@@ -849,20 +932,21 @@ def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_s
         phi = (y1[seg, 0] if e == 1 else z[link_cols[i, 0]]) - fol_data[t, 2]
         cs, sn = math.cos(phi), math.sin(phi)
         fx, fy = z[fc], z[gc]
-        J[r, fc] -= cx * cs + cy * sn
-        J[r, gc] -= -cx * sn + cy * cs
+        _put(J, banded, row_pos, col_pos, kl, r, fc, -(cx * cs + cy * sn))
+        _put(J, banded, row_pos, col_pos, kl, r, gc, -(-cx * sn + cy * cs))
         gphi = -(cx * (-fx * sn - fy * cs) + cy * (fx * cs - fy * sn))
         if e == 1:
             for col in range(ncol):
                 if end_cols[i, col] >= 0:
-                    J[r, end_cols[i, col]] += gphi * S[seg, 0, col]
+                    _put(J, banded, row_pos, col_pos, kl, r, end_cols[i, col], gphi * S[seg, 0, col])
         else:
-            J[r, link_cols[i, 0]] += gphi
+            _put(J, banded, row_pos, col_pos, kl, r, link_cols[i, 0], gphi)
     for mm in range(match_segs.shape[0]):
         for i in range(4):
             for col in range(match_cols.shape[1]):
                 if match_cols[mm, col] >= 0:
-                    J[match_rows[mm, i], match_cols[mm, col]] -= S[match_segs[mm], i, col]
+                    _put(J, banded, row_pos, col_pos, kl, match_rows[mm, i], match_cols[mm, col],
+                         -S[match_segs[mm], i, col])
     return G, J
 
 
@@ -928,8 +1012,8 @@ def step_doubling(z, y1c, J, load, flow, asm, flow_fine, asm_fine):  # pragma: n
     y1f, Sf, _, ok = _all_flows(z, False, False, *flow_fine)
     if not ok:
         return failed
-    G, _ = _assemble(z, y1f, Sf, load, False, *asm_fine)
-    Gc, _ = _assemble(z, y1c, Sf, load, False, *asm)  # (S is not read without the Jacobian)
+    G, _ = _assemble(z, y1f, Sf, load, JAC_NONE, *asm_fine)
+    Gc, _ = _assemble(z, y1c, Sf, load, JAC_NONE, *asm)  # (S is not read without the Jacobian)
     if not maxabs(G) < np.inf:
         return failed
     rhs = np.empty((z.shape[0], 2))
@@ -947,7 +1031,7 @@ def step_doubling(z, y1c, J, load, flow, asm, flow_fine, asm_fine):  # pragma: n
         return failed
     Ec = _end_quantities(zc, y1cc, asm)
     Ef = _end_quantities(zf, y1ff, asm_fine)
-    Gf, _ = _assemble(zf, y1ff, Sff, load, False, *asm_fine)
+    Gf, _ = _assemble(zf, y1ff, Sff, load, JAC_NONE, *asm_fine)
     return max(end_change(Ec, Ef), maxabs(G)), zf, maxabs(Gf), Ec, Ef, zc
 
 
@@ -957,12 +1041,15 @@ BANDED_MAX_WIDTH = 1 / 6  # ... of lower + upper bandwidth at most this fraction
 
 def _band_layout(J0: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray, match_rows: np.ndarray,
                  match_cols: np.ndarray, extra: np.ndarray) -> tuple:
-    """``(use, perm, rows, kl, ku)``: a reverse Cuthill-McKee ordering ``perm`` of the unknowns of the
-    shooting Jacobian's pattern (the constant part ``J0``, the link-end blocks and the matching blocks),
-    the equations ``rows`` in the matching order, and the lower and upper bandwidths of
-    ``J[rows][:, perm]``; ``use`` when the system is large and the band narrow (see :func:`solve_system`)."""
+    """``(use, perm, rows, kl, ku, row_pos, col_pos)``: a reverse Cuthill-McKee ordering ``perm`` of the
+    unknowns of the shooting Jacobian's pattern (the constant part ``J0``, the link-end blocks, the matching
+    blocks and the ``extra`` (row, column) pairs of the nonlinear terms), the equations ``rows`` in the
+    matching order, the lower and upper bandwidths of ``J[rows][:, perm]``, and the inverse maps (an
+    equation's and an unknown's position); ``use`` when the system is large and the band narrow (then the
+    compiled iterations assemble ``J`` in band storage, see :func:`band_width`)."""
     n = J0.shape[0]
-    none = (False, np.arange(n, dtype=np.int64), np.arange(n, dtype=np.int64), np.int64(n), np.int64(n))
+    ident = np.arange(n, dtype=np.int64)
+    none = (False, ident, ident, np.int64(n), np.int64(n), ident, ident)
     if n < BANDED_MIN:
         return none
     nz = np.nonzero(J0)
@@ -1000,57 +1087,73 @@ def _band_layout(J0: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray, mat
     inv[perm] = np.arange(n)
     d = inv[node_r] - inv[c]  # row minus column position under the ordering
     kl, ku = int(max(d.max(), 0)), int(max(-d.min(), 0))
-    return (bool(kl + ku <= BANDED_MAX_WIDTH * n), perm, row_of[perm], np.int64(kl), np.int64(ku))
+    rows_p = row_of[perm]
+    inv_row = np.empty(n, dtype=np.int64)
+    inv_row[rows_p] = np.arange(n)  # equation -> its position
+    return (bool(kl + ku <= BANDED_MAX_WIDTH * n), perm, rows_p, np.int64(kl), np.int64(ku), inv_row, inv)
 
 
 @njit(cache=True, nogil=True)
 def _banded_solve(J, R, perm, rows, kl, ku):  # pragma: no cover - compiled
-    """Solve ``J X = R`` (R (n, k)) by LU with partial pivoting of ``J[rows][:, perm]``, working only inside
-    its band (lower ``kl``, upper ``ku``; pivoting widens the upper part to ``kl + ku``): O(n kl (kl + ku))
-    instead of O(n^3).  Raises ``ValueError`` on a zero pivot (a singular ``J``)."""
+    """Solve ``J X = R`` (R (n, k)) for a dense ``J`` by LU with partial pivoting of ``J[rows][:, perm]``
+    inside its band (:func:`_banded_solve_storage` on the band of ``J``)."""
     n = J.shape[0]
-    k_rhs = R.shape[1]
-    A = np.empty((n, n))
-    B = np.empty((n, k_rhs))
+    AB = np.zeros((n, 2 * kl + ku + 1))
     for i in range(n):
         pi = rows[i]
-        lo, hi = max(0, i - kl), min(n - 1, i + kl + ku)
-        for j in range(lo, hi + 1):
-            A[i, j] = J[pi, perm[j]]
+        for j in range(max(0, i - kl), min(n - 1, i + ku) + 1):
+            AB[i, j - i + kl] = J[pi, perm[j]]
+    return _banded_solve_storage(AB, R, perm, rows, kl, ku)
+
+
+@njit(cache=True, nogil=True)
+def _banded_solve_storage(AB, R, perm, rows, kl, ku):  # pragma: no cover - compiled
+    """Solve ``J X = R`` (R (n, k)) by LU with partial pivoting of ``A = J[rows][:, perm]`` held in band
+    storage ``AB`` (n, 2 kl + ku + 1), ``A[i, j] = AB[i, j - i + kl]`` (lower bandwidth ``kl``, upper ``ku``;
+    pivoting widens the upper part to ``kl + ku``, for which the storage has room): O(n kl (kl + ku))
+    instead of O(n^3), O(n b) memory.  Raises ``ValueError`` on a zero pivot (a singular ``J``)."""
+    n = AB.shape[0]
+    k_rhs = R.shape[1]
+    A = AB.copy()
+    B = np.empty((n, k_rhs))
+    for i in range(n):
         for q in range(k_rhs):
-            B[i, q] = R[pi, q]
+            B[i, q] = R[rows[i], q]
     wide = kl + ku
     for k in range(n):
         imax = min(n - 1, k + kl)
         jmax = min(n - 1, k + wide)
         p = k
-        big = abs(A[k, k])
+        big = abs(A[k, kl])
         for i in range(k + 1, imax + 1):
-            if abs(A[i, k]) > big:
-                p, big = i, abs(A[i, k])
+            if abs(A[i, k - i + kl]) > big:
+                p, big = i, abs(A[i, k - i + kl])
         if big == 0.0 or big != big:
             raise ValueError("singular matrix")
         if p != k:
             for j in range(k, jmax + 1):
-                A[k, j], A[p, j] = A[p, j], A[k, j]
+                A[k, j - k + kl], A[p, j - p + kl] = A[p, j - p + kl], A[k, j - k + kl]
             for q in range(k_rhs):
                 B[k, q], B[p, q] = B[p, q], B[k, q]
-        piv = A[k, k]
+        piv = A[k, kl]
         for i in range(k + 1, imax + 1):
-            f = A[i, k] / piv
+            f = A[i, k - i + kl] / piv
             if f != 0.0:
+                off = kl - i  # column j of row i sits at j + off
+                offk = kl - k
                 for j in range(k + 1, jmax + 1):
-                    A[i, j] -= f * A[k, j]
+                    A[i, j + off] -= f * A[k, j + offk]
                 for q in range(k_rhs):
                     B[i, q] -= f * B[k, q]
     X = np.empty((n, k_rhs))
     for k in range(n - 1, -1, -1):
         jmax = min(n - 1, k + wide)
+        offk = kl - k
         for q in range(k_rhs):
             acc = B[k, q]
             for j in range(k + 1, jmax + 1):
-                acc -= A[k, j] * X[j, q]
-            X[k, q] = acc / A[k, k]
+                acc -= A[k, j + offk] * X[j, q]
+            X[k, q] = acc / A[k, kl]
     out = np.empty((n, k_rhs))
     for i in range(n):
         for q in range(k_rhs):
@@ -1060,9 +1163,12 @@ def _banded_solve(J, R, perm, rows, kl, ku):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def solve_system2(J, R, band):  # pragma: no cover - compiled
-    """``J^-1 R`` (R (n, k)): the banded factorization when the problem's layout ``band`` says so (and ``J`` is
-    the unbordered shooting Jacobian), else LAPACK's dense LU.  Raises on a singular ``J``."""
+    """``J^-1 R`` (R (n, k)): the banded factorization when the problem's layout ``band`` says so (``J`` in
+    band storage, or the dense unbordered shooting Jacobian), else LAPACK's dense LU.  Raises on a singular
+    ``J``."""
     if band[0] and J.shape[0] == band[1].shape[0]:
+        if J.shape[1] != J.shape[0]:
+            return _banded_solve_storage(J, R, band[1], band[2], band[3], band[4])
         return _banded_solve(J, R, band[1], band[2], band[3], band[4])
     return np.linalg.solve(J, R)
 

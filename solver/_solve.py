@@ -54,7 +54,6 @@ from ._shooting import (
     Problem,
     problem_for,
     solve_factored,
-    solve_linear,
     step_doubling,
 )
 from ._spec import Load, Spec, load_spec
@@ -239,7 +238,7 @@ class _Runner:
         if not start.converged or start.jac is None:
             return (start.z if start.converged else prob.initial_guess()), None
         try:
-            return start.z, solve_linear(start.jac, rhs)
+            return start.z, prob.solve_jacobian(start.jac, rhs)
         except np.linalg.LinAlgError:
             return start.z, None
 
@@ -291,7 +290,7 @@ def _on_stable_path(run: _Runner, prob: Problem) -> tuple[IterationResult | None
 def _free_motion(model: Model, prob: Problem, J: np.ndarray) -> str:
     """Name the unknowns of the Jacobian's (near) null vector: what can move freely."""
     try:
-        _, s, vt = np.linalg.svd(J)
+        _, s, vt = np.linalg.svd(prob.dense_jacobian(J))
     except np.linalg.LinAlgError:
         return ""
     v = np.abs(vt[-1][: model.n_unknowns])

@@ -135,3 +135,28 @@ def test_line_load_jacobian_under_simo_reissner():
                           for e in np.eye(prob.n)])
     assert ok
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-7)
+
+
+def test_band_storage_assembly_equals_the_dense_jacobian():
+    """A large ladder with line and follower loads: the compiled iterations' band storage holds exactly the
+    dense Jacobian's entries, and its banded LU solves like LAPACK's dense one."""
+    from specs import ladder_spec
+
+    from solver._shooting import JAC_BAND, _all_flows, _assemble, dense_from_band, solve_system
+
+    spec = ladder_spec(40)
+    spec["links"][3]["line_load"] = {"qy": "-0.5*u", "normal": 0.2}
+    spec["loads"].append({"joint": "T10", "Fx": 0.01, "follower": True})
+    model = build_model(spec)
+    nl = len(model.links)
+    prob = Problem(model, Discretization((2,) * nl, (4,) * nl, (0.0,) * nl, INTEGRATORS["dop853"]))
+    assert prob.band[0], "the ladder's layout should use the band"
+    z = prob.initial_guess() + 0.01 * np.random.default_rng(7).standard_normal(prob.n)
+    G, J, ok = prob.residual_jacobian(z, 0.6)
+    y1, S, _, _ = _all_flows(z, True, False, *prob._flow_args)
+    Gb, JB = _assemble(z, y1, S, 0.6 * (model.BL @ model.load_values), JAC_BAND, *prob._asm_args)
+    assert JB.shape[1] < prob.n // 2
+    np.testing.assert_array_equal(Gb, G)
+    np.testing.assert_allclose(dense_from_band(JB, prob.band), J, rtol=0, atol=1e-15)
+    rhs = np.random.default_rng(8).standard_normal(prob.n)
+    np.testing.assert_allclose(solve_system(JB, rhs, prob.band), np.linalg.solve(J, rhs), rtol=1e-9, atol=1e-9)
