@@ -53,6 +53,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 from numba import njit
 
 from ._kernel import _shear
@@ -360,8 +361,8 @@ def _dense(blocks: list, kin: list, scale: float) -> StabilityInfo:
     return StabilityInfo(neg, lowest, critical, scale, nq)
 
 
-def _kinematic_basis(kin: list, index: dict[tuple[int, str], int], nb: int) -> tuple[np.ndarray, int]:
-    """A basis ``T`` (nb, nfree) of the link end variables that satisfy the kinematic rows, by
+def _kinematic_basis(kin: list, index: dict[tuple[int, str], int], nb: int) -> tuple[scipy.sparse.csr_matrix, int]:
+    """A basis ``T`` (nb, nfree), sparse, of the link end variables that satisfy the kinematic rows, by
     elimination: every row solves for one of its variables (the largest coefficient) in terms of the
     others; rows of one or two terms (positions, compatibility, angles, sliders) keep ``T`` sparse."""
     expr: dict[int, dict[int, float]] = {}  # eliminated variable -> {free variable: coefficient}
@@ -389,42 +390,63 @@ def _kinematic_basis(kin: list, index: dict[tuple[int, str], int], nb: int) -> t
             users.setdefault(v, set()).add(p)
     free = [v for v in range(nb) if v not in expr]
     col = {v: k for k, v in enumerate(free)}
-    T = np.zeros((nb, len(free)))
+    ri, ci, val = [], [], []
     for v in free:
-        T[v, col[v]] = 1.0
+        ri.append(v)
+        ci.append(col[v])
+        val.append(1.0)
     for e, sub in expr.items():
         for v, c in sub.items():
-            T[e, col[v]] += c
+            ri.append(e)
+            ci.append(col[v])
+            val.append(c)
+    T = scipy.sparse.csr_matrix((val, (ri, ci)), shape=(nb, len(free)))  # (duplicates add up)
+    T.sum_duplicates()
     return T, len(free)
 
 
 def _inertia(S: np.ndarray, tol: float) -> tuple[int, int]:
     """Negative and (near) zero eigenvalue counts of a symmetric ``S`` by its Bunch-Kaufman factorization
-    (Sylvester: the inertia of the block-diagonal ``D``)."""
-    if S.shape[0] == 0:
+    (LAPACK ``dsytrf``; Sylvester: the inertia of the block-diagonal ``D``, read from the pivots)."""
+    n = S.shape[0]
+    if n == 0:
         return 0, 0
-    _, D, _ = scipy.linalg.ldl(S, check_finite=False)
-    d = np.diag(D).copy()
-    off = np.diag(D, -1)
-    first = np.flatnonzero(off != 0.0)  # 2x2 blocks start here (Bunch-Kaufman never chains them)
-    a, b, c = d[first], off[first], d[first + 1]
+    lwork, _ = scipy.linalg.lapack.dsytrf_lwork(n, lower=1)  # (the blocked algorithm needs its workspace)
+    lu, ipiv, info = scipy.linalg.lapack.dsytrf(S, lower=1, lwork=int(lwork))
+    if info < 0:
+        raise ValueError(f"dsytrf: illegal argument {-info}")
+    d = np.diag(lu).copy()
+    starts = []  # 2x2 blocks: a negative pivot index opens one (lower storage), read in order
+    k = 0
+    piv = ipiv.tolist()
+    while k < n:
+        if piv[k] < 0 and k + 1 < n:
+            starts.append(k)
+            k += 2
+        else:
+            k += 1
+    two = np.array(starts, dtype=int)
+    a, b, c = d[two], lu[two + 1, two], d[two + 1]
     mid, rad = 0.5 * (a + c), np.sqrt(0.25 * (a - c) ** 2 + b * b)
-    d[first], d[first + 1] = mid - rad, mid + rad  # the blocks' eigenvalues
+    d[two], d[two + 1] = mid - rad, mid + rad  # the blocks' eigenvalues
     return int(np.count_nonzero(d < -tol)), int(np.count_nonzero(np.abs(d) <= tol))
 
 
 def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo | None:
-    """The inertia of large problems without the dense null space.
+    """The inertia of large problems without the dense null space, in O(links).
 
-    Per link, the interior variables (the inner nodes' ``dpsi`` and ``dgamma``) are condensed onto the
-    end variables and the link's two closure multipliers, and the kinematic rows are eliminated by
-    substitution (:func:`_kinematic_basis`).  With ``K`` the KKT matrix of the remaining closure
-    constraints, Haynsworth's additivity ``In(K) = sum_l In(H_II,l) + In(K / H_II)`` and Gould's
-    ``In(K) = In(Z^T H Z) + (m, m, 0)`` (m = 2 per link, independent) give the negative modes; the
-    Schur complement ``K / H_II`` has about 5 rows per link.  The lowest eigenvalue (a metric on the
-    interior variables) is not computed here (``nan``)."""
+    Per link, a closure row without interior terms (the length of a straight inextensible link, a rigid
+    link's chord) joins the kinematic rows; the interior variables (the inner nodes' ``dpsi`` and the
+    strain fields) are condensed onto the end variables and the multipliers of the other closure rows,
+    and the kinematic rows are eliminated by substitution (:func:`_kinematic_basis`).  With ``K`` the KKT
+    matrix of the remaining closure rows, Haynsworth's additivity ``In(K) = sum_l In(H_II,l) + In(K / H_II)``
+    and Gould's ``In(K) = In(Z^T H Z) + (m, m, 0)`` (``m`` those closure rows) give the negative modes; the
+    Schur complement ``G = K / H_II`` has about 5 rows per link (assembled sparse; its inertia from a dense
+    Bunch-Kaufman factorization, the one part that is not linear in the links).  The lowest eigenvalue (a
+    metric on the interior variables) is not computed here (``nan``)."""
     index: dict[tuple[int, str], int] = {}
     bvars: list[list[int]] = []  # per link: local indices of its end variables
+    kin2 = list(kin)
     nb = 0
     for k, b in enumerate(blocks):
         local = sorted(set(b[3].values()))
@@ -432,42 +454,62 @@ def _condensed(blocks: list, kin: list, scale: float) -> StabilityInfo | None:
         for slot, li in b[3].items():
             index[(k, slot)] = nb + local.index(li)
         nb += len(local)
-    T, nfree = _kinematic_basis(kin, index, nb)
-    nl = len(blocks)
-    G = np.zeros((nfree + 2 * nl, nfree + 2 * nl))
-    neg_interior = 0
-    off = 0
-    tol = 1e-12 * scale
-    for k, (Hk, _, Ck, _) in enumerate(blocks):
+    plan = []  # per link: (end variables, interior, closure rows kept as multipliers)
+    for k, (Hk, _, Ck, slots) in enumerate(blocks):
         Bi = np.array(bvars[k], dtype=int)
         keep = np.ones(Hk.shape[0], dtype=bool)
         keep[Bi] = False
         interior = np.flatnonzero(keep)
-        nbk = Bi.size
-        S = np.zeros((nbk + 2, nbk + 2))
+        slot_of = {li: slot for slot, li in slots.items()}
+        kept = []
+        for r in range(Ck.shape[0]):
+            if interior.size and np.any(Ck[r, interior] != 0.0):
+                kept.append(r)
+            else:  # (exactly no interior terms)
+                kin2.append([(float(Ck[r, li]), k, slot_of[li]) for li in bvars[k] if Ck[r, li] != 0.0])
+        plan.append((Bi, interior, np.array(kept, dtype=int)))
+    T, nfree = _kinematic_basis(kin2, index, nb)
+    nmu = sum(p[2].size for p in plan)
+    gi: list[np.ndarray] = []
+    gj: list[np.ndarray] = []
+    gv: list[np.ndarray] = []
+    neg_interior = 0
+    off = 0
+    mu0 = nfree
+    for k, (Hk, _, Ck, _) in enumerate(blocks):
+        Bi, interior, rows = plan[k]
+        nbk, mc = Bi.size, rows.size
+        S = np.zeros((nbk + mc, nbk + mc))
         S[:nbk, :nbk] = Hk[np.ix_(Bi, Bi)]
-        S[:nbk, nbk:] = Ck[:, Bi].T
-        S[nbk:, :nbk] = Ck[:, Bi]
+        S[:nbk, nbk:] = Ck[np.ix_(rows, Bi)].T
+        S[nbk:, :nbk] = Ck[np.ix_(rows, Bi)]
         if interior.size:
             HII = Hk[np.ix_(interior, interior)]
             ev, vec = np.linalg.eigh(HII)
             if np.min(np.abs(ev)) <= 1e-10 * max(float(np.max(np.abs(ev))), scale):
                 return None  # a link's interior (ends held) is singular: no Schur complement
             neg_interior += int(np.count_nonzero(ev < 0.0))
-            R = np.concatenate([Hk[np.ix_(interior, Bi)], Ck[:, interior].T], axis=1)
-            X = vec @ ((vec.T @ R) / ev[:, None])
-            S -= R.T @ X
-        Tk = T[off: off + nbk]
+            R = np.concatenate([Hk[np.ix_(interior, Bi)], Ck[np.ix_(rows, interior)].T], axis=1)
+            S -= R.T @ (vec @ ((vec.T @ R) / ev[:, None]))
+        lo, hi = T.indptr[off], T.indptr[off + nbk]
+        cols = np.unique(T.indices[lo:hi])  # the few free variables this link's ends use
+        E = np.zeros((nbk + mc, cols.size + mc))  # [end variables; multipliers] = E [free variables; multipliers]
+        for i in range(nbk):
+            a, b = T.indptr[off + i], T.indptr[off + i + 1]
+            E[i, np.searchsorted(cols, T.indices[a:b])] = T.data[a:b]
         off += nbk
-        cols = np.flatnonzero(np.any(Tk != 0.0, axis=0))  # the few free variables this link's ends use
-        Tc = Tk[:, cols]
-        mu = np.arange(nfree + 2 * k, nfree + 2 * k + 2)
-        G[np.ix_(cols, cols)] += Tc.T @ S[:nbk, :nbk] @ Tc
-        G[np.ix_(cols, mu)] += Tc.T @ S[:nbk, nbk:]
-        G[np.ix_(mu, cols)] += S[nbk:, :nbk] @ Tc
-        G[np.ix_(mu, mu)] += S[nbk:, nbk:]
-    neg_g, zero = _inertia(0.5 * (G + G.T), tol)
-    neg = neg_interior + neg_g - 2 * nl
+        E[nbk:, cols.size:] = np.eye(mc)
+        idx = np.concatenate([cols, np.arange(mu0, mu0 + mc)])
+        mu0 += mc
+        gi.append(np.repeat(idx, idx.size))
+        gj.append(np.tile(idx, idx.size))
+        gv.append((E.T @ S @ E).ravel())
+    n = nfree + nmu
+    G = scipy.sparse.csr_matrix((np.concatenate(gv), (np.concatenate(gi), np.concatenate(gj))), shape=(n, n))
+    # (G is KKT-like: the positions have no stiffness of their own, so an LDL^T needs Bunch-Kaufman's 2x2
+    # pivots and interchanges, which LAPACK offers for dense matrices only: O(n^3) in the links here)
+    neg_g, zero = _inertia(0.5 * (G + G.T).toarray(), 1e-12 * scale)
+    neg = neg_interior + neg_g - nmu
     if neg < 0 or zero > 0:
         return None  # closure rows not independent on the admissible space (Gould's count does not hold)
     return StabilityInfo(neg, math.nan, False, scale, int(sum(b[0].shape[0] for b in blocks)))

@@ -148,6 +148,7 @@ def test_condensed_and_dense_agree_on_a_chain_and_a_ladder(monkeypatch):
             condensed = assess_stability(model, prob, res._state.z)
             monkeypatch.setattr(stability, "DENSE_STABILITY_VARIABLES", 10**9)
             assert condensed.negative_modes == dense.negative_modes, (f, spec["links"][0]["id"])
+            assert f < 1 or spec["links"][0]["id"] != "L0" or dense.negative_modes > 0  # (indefinite G too)
 
 
 def test_tension_shortcut_agrees_with_the_full_test(monkeypatch):
