@@ -159,10 +159,10 @@ class Model:
     extras: list[Extra]
     slots: list[LoadSlot]
     load_values: np.ndarray  # (nslot,) scaled
-    BE: np.ndarray
-    BX: np.ndarray
+    BE: csr_matrix  # (nr, 10 l): the link end quantities' coefficients (sparse: a few per row)
+    BX: csr_matrix  # (nr, extras)
     c: np.ndarray
-    BL: np.ndarray
+    BL: csr_matrix  # (nr, slots)
     inverse: bool
     warnings: list[str]
     end_force_terms: list[tuple[int, int, float, float]] = field(default_factory=list)
@@ -680,18 +680,21 @@ def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None) 
                                f"{val:.6g} (given)", lterms=[(1.0, k)])
     _line_load_rows(tb, spec, links, units, L_ref, F_ref, warnings)
     nr = len(tb.rows)
-    BE = np.zeros((nr, N_E * len(links)))
-    BX = np.zeros((nr, len(tb.extras)))
-    c = np.zeros(nr)
-    BL = np.zeros((nr, len(tb.slots)))
-    for r, row in enumerate(tb.rows):
-        for coef, i in row.terms:
-            BE[r, i] += coef
-        for coef, i in row.xterms:
-            BX[r, i] += coef
-        c[r] = row.const
-        for coef, i in row.lterms:
-            BL[r, i] += coef
+    c = np.array([row.const for row in tb.rows], dtype=float)
+
+    def table(attr: str, width: int) -> csr_matrix:
+        """The rows' terms of one kind as a sparse (nr, width) matrix (repeated entries add up)."""
+        ri = [r for r, row in enumerate(tb.rows) for _ in getattr(row, attr)]
+        ci = [i for row in tb.rows for _, i in getattr(row, attr)]
+        val = [coef for row in tb.rows for coef, _ in getattr(row, attr)]
+        out = csr_matrix((np.asarray(val, dtype=float), (np.asarray(ri, dtype=int), np.asarray(ci, dtype=int))),
+                         shape=(nr, width))
+        out.sum_duplicates()
+        return out
+
+    BE = table("terms", N_E * len(links))
+    BX = table("xterms", len(tb.extras))
+    BL = table("lterms", len(tb.slots))
     model = Model(
         spec=spec, units=units, L_ref=L_ref, EI_ref=EI_ref, links=links, joint_pos=pos, rows=tb.rows,
         extras=tb.extras, slots=tb.slots, load_values=np.array(tb.values, dtype=float), BE=BE, BX=BX, c=c,

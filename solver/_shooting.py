@@ -334,43 +334,70 @@ class Problem:
                                 dtype=complex).reshape(-1)
 
     def _setup_jacobian(self) -> None:
-        """The constant part of ``J`` and the index arrays of the compiled assembly."""
+        """The constant part of ``J`` and the index arrays of the compiled assembly, from the sparse tables
+        (O(nonzeros): nothing of size rows x links)."""
         m = self.model
         nr = len(m.rows)
-        BE3 = m.BE.reshape(nr, self.nl, N_E)
-        J0 = np.zeros((self.n, self.n))
-        J0[:nr, self.link_cols.ravel()] += BE3[:, :, 0:4].reshape(nr, -1)
-        J0[:nr, self.link_hv.ravel()] += BE3[:, :, 8:10].reshape(nr, -1)
-        J0[:nr, 6 * self.nl:self.nu] += m.BX
+        nl, n = self.nl, self.n
+        be = scipy.sparse.csr_matrix(m.BE)  # (already CSR in a model: no copy)
+        bx = scipy.sparse.csr_matrix(m.BX) if m.BX.shape[1] else scipy.sparse.csr_matrix((nr, 0))
+        coo = be.tocoo()
+        link, qty = coo.col // N_E, coo.col % N_E
+        # E columns 0-3 (start state) and 8-9 (h, v) are unknowns: the constant part J0
+        start, force = qty < 4, qty >= 8
+        j0_rows = [coo.row[start], coo.row[force]]
+        j0_cols = [self.link_cols[link[start], qty[start]], self.link_hv[link[force], qty[force] - 8]]
+        j0_vals = [coo.data[start], coo.data[force]]
+        bxc = bx.tocoo()
+        j0_rows.append(bxc.row)
+        j0_cols.append(6 * nl + bxc.col)
+        j0_vals.append(bxc.data)
         Km = len(self.match_segs)
         match_cols = np.zeros((Km, N_COLS), dtype=np.int64)
         if Km:
-            J0[self.match_rows[:, :, None], self.match_next[:, None, :]] = np.eye(4)[None]
+            j0_rows.append(self.match_rows.ravel())
+            j0_cols.append(self.match_next.ravel())
+            j0_vals.append(np.ones(self.match_rows.size))
             match_cols = np.concatenate([self.start_cols[self.match_segs], self.force_cols[self.match_segs]], axis=1)
-        B_end = np.ascontiguousarray(BE3[:, :, 4:8].transpose(1, 0, 2))  # (l, nr, 4)
-        # rows of the GCM tables in which each link's end quantities appear (padded with -1)
-        rows = [np.flatnonzero(np.any(B_end[i] != 0.0, axis=1)) for i in range(self.nl)]
-        end_rows = np.full((self.nl, max((len(r) for r in rows), default=0)), -1, dtype=np.int64)
-        for i, r in enumerate(rows):
-            end_rows[i, : len(r)] = r
+        J0c = scipy.sparse.coo_matrix((np.concatenate(j0_vals), (np.concatenate(j0_rows), np.concatenate(j0_cols))),
+                                      shape=(n, n)).tocsr()
+        J0c.sum_duplicates()
+        J0c = J0c.tocoo()
+        # E columns 4-7 (end state) go through the flow: per link, the rows they appear in and their coefficients
+        end = (qty >= 4) & (qty < 8)
+        er, el, eq, ev = coo.row[end], link[end], qty[end] - 4, coo.data[end]
+        order = np.lexsort((er, el))
+        er, el, eq, ev = er[order], el[order], eq[order], ev[order]
+        pairs = np.unique(np.stack([el, er], axis=1), axis=0) if er.size else np.zeros((0, 2), dtype=int)
+        per_link = np.bincount(pairs[:, 0], minlength=nl) if pairs.size else np.zeros(nl, dtype=int)
+        width = int(per_link.max()) if nl and pairs.size else 0
+        end_rows = np.full((nl, width), -1, dtype=np.int64)
+        B_end = np.zeros((nl, width, 4))  # B_end[i, k] the coefficients of link i's end state in row end_rows[i, k]
+        first = np.concatenate([[0], np.cumsum(per_link)])
+        slot = np.arange(pairs.shape[0]) - first[pairs[:, 0]] if pairs.size else np.zeros(0, dtype=int)
+        if pairs.size:
+            end_rows[pairs[:, 0], slot] = pairs[:, 1]
+            where = {(int(i), int(r)): int(k) for (i, r), k in zip(pairs.tolist(), slot.tolist(), strict=True)}
+            ks = np.array([where[(int(i), int(r))] for i, r in zip(el.tolist(), er.tolist(), strict=True)], dtype=int)
+            np.add.at(B_end, (el, ks, eq), ev)
         line_terms, line_data, fol_terms, fol_data, extra_pattern = self._nonlinear_terms()
         key = ("band", self.disc.segments)  # the pattern does not depend on the steps or the link models
         band = m.static.get(key)
         if band is None:
-            band = m.static[key] = _band_layout(J0, end_rows, self.end_cols, self.match_rows, match_cols,
-                                                extra_pattern)
+            band = m.static[key] = _band_layout(n, J0c.row, J0c.col, end_rows, self.end_cols, self.match_rows,
+                                                match_cols, extra_pattern)
         self.band = band
         J0B = np.zeros((0, 0))
-        if band[0]:  # the constant part in band storage; the dense J0 is not kept
-            r_, c_ = np.nonzero(J0)
-            J0B = np.zeros((self.n, band_width(band)))
-            J0B[band[5][r_], band[6][c_] - band[5][r_] + band[3]] = J0[r_, c_]
-            J0 = np.zeros((0, 0))
-        be = scipy.sparse.csr_matrix(m.BE)  # the residual's GCM rows by their nonzeros: O(nnz), not O(rows links)
-        bx = scipy.sparse.csr_matrix(m.BX) if m.BX.size else scipy.sparse.csr_matrix((nr, 0))
+        J0 = np.zeros((0, 0))
+        if band[0]:  # the constant part in band storage; no dense J0
+            J0B = np.zeros((n, band_width(band)))
+            J0B[band[5][J0c.row], band[6][J0c.col] - band[5][J0c.row] + band[3]] = J0c.data
+        else:
+            J0 = np.zeros((n, n))
+            J0[J0c.row, J0c.col] = J0c.data
         sparse_rows = (be.indptr.astype(np.int64), be.indices.astype(np.int64), be.data.astype(float),
                        bx.indptr.astype(np.int64), bx.indices.astype(np.int64), bx.data.astype(float))
-        self._asm_args = (np.ascontiguousarray(m.BE), np.ascontiguousarray(m.BX), np.asarray(m.c, dtype=float),
+        self._asm_args = (np.zeros((nr, 0)), np.zeros((nr, 0)), np.asarray(m.c, dtype=float),
                           np.int64(self.nl), np.int64(self.nu), self.link_cols.astype(np.int64),
                           self.link_hv.astype(np.int64), self.last_seg.astype(np.int64),
                           self.match_segs.astype(np.int64), self.match_next.astype(np.int64),
@@ -907,7 +934,7 @@ def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_s
                     continue
                 acc = 0.0
                 for q in range(4):
-                    acc += B_end[i, r, q] * S[seg, q, col]
+                    acc += B_end[i, rr, q] * S[seg, q, col]
                 _put(J, banded, row_pos, col_pos, kl, r, end_cols[i, col], acc)
     for t in range(line_terms.shape[0]):
         r, i = line_terms[t, 0], line_terms[t, 1]
@@ -1039,21 +1066,19 @@ BANDED_MIN = 150          # unknowns from which the shooting system is factored 
 BANDED_MAX_WIDTH = 1 / 6  # ... of lower + upper bandwidth at most this fraction of the unknowns
 
 
-def _band_layout(J0: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray, match_rows: np.ndarray,
-                 match_cols: np.ndarray, extra: np.ndarray) -> tuple:
+def _band_layout(n: int, j0_rows: np.ndarray, j0_cols: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray,
+                 match_rows: np.ndarray, match_cols: np.ndarray, extra: np.ndarray) -> tuple:
     """``(use, perm, rows, kl, ku, row_pos, col_pos)``: a reverse Cuthill-McKee ordering ``perm`` of the
     unknowns of the shooting Jacobian's pattern (the constant part ``J0``, the link-end blocks, the matching
     blocks and the ``extra`` (row, column) pairs of the nonlinear terms), the equations ``rows`` in the
     matching order, the lower and upper bandwidths of ``J[rows][:, perm]``, and the inverse maps (an
     equation's and an unknown's position); ``use`` when the system is large and the band narrow (then the
     compiled iterations assemble ``J`` in band storage, see :func:`band_width`)."""
-    n = J0.shape[0]
     ident = np.arange(n, dtype=np.int64)
     none = (False, ident, ident, np.int64(n), np.int64(n), ident, ident)
     if n < BANDED_MIN:
         return none
-    nz = np.nonzero(J0)
-    rows, cols = [nz[0]], [nz[1]]
+    rows, cols = [np.asarray(j0_rows)], [np.asarray(j0_cols)]
     for i in range(end_rows.shape[0]):
         r = end_rows[i][end_rows[i] >= 0]
         ec = end_cols[i][end_cols[i] >= 0]
