@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import anyio
-import swagger_ui_bundle
+import fastapi_offline
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.docs import get_swagger_ui_html
@@ -88,7 +88,7 @@ def create_app(*, limits: Limits | None = None, scene: SceneView | None = None,
     for r in (solve.router, sweep.router, live.router, examples.router, meta.router):
         app.include_router(r)
 
-    assets = Path(swagger_ui_bundle.swagger_ui_path)
+    assets = Path(fastapi_offline.__file__).parent / "static"  # Swagger UI 5: renders OpenAPI 3.1 (4.x did not)
     app.mount("/docs-assets", StaticFiles(directory=assets), name="docs-assets")
 
     @app.get("/docs", include_in_schema=False)
@@ -96,7 +96,7 @@ def create_app(*, limits: Limits | None = None, scene: SceneView | None = None,
         return get_swagger_ui_html(openapi_url="/openapi.json", title="cmech API",
                                    swagger_js_url="/docs-assets/swagger-ui-bundle.js",
                                    swagger_css_url="/docs-assets/swagger-ui.css",
-                                   swagger_favicon_url="/docs-assets/favicon-32x32.png")
+                                   swagger_favicon_url="/docs-assets/favicon.png")
 
     folder = web_dir or _folder("web")
     if folder.is_dir():

@@ -448,3 +448,19 @@ def test_line_load_and_follower_force(page, base_url, tmp_path):
     assert shown["joints"][1]["dy"] == pytest.approx(ref["joints"][1]["dy"], abs=1e-12)
     assert "not conservative" in page.text_content(tid("status-message"))
     assert "not assessed" in page.text_content(tid("status-stability"))
+
+
+def test_api_docs_render_offline(browser, base_url):
+    # /docs is Swagger UI served from the package (no CDN); it must render the OpenAPI 3.1 schema's operations
+    context = browser.new_context(viewport={"width": 1200, "height": 800})
+    pg = context.new_page()
+    external: list[str] = []
+    pg.on("request", lambda req: external.append(req.url) if not req.url.startswith(base_url) else None)
+    pg.goto(f"{base_url}/docs")
+    pg.wait_for_selector(".opblock", timeout=TIMEOUT)
+    text = pg.text_content("body") or ""
+    assert "Unable to render" not in text
+    ops = pg.locator(".opblock-summary-path").all_text_contents()
+    assert any("/api/solve" in o for o in ops) and any("/api/sweep" in o for o in ops), ops
+    assert not external, external
+    context.close()
