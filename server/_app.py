@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -10,9 +11,8 @@ import fastapi_offline
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.docs import get_swagger_ui_html
-from fastapi.responses import HTMLResponse, JSONResponse, Response
+from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
-from starlette.middleware.base import BaseHTTPMiddleware, RequestResponseEndpoint
 
 from solver._spec import _format_loc
 
@@ -29,17 +29,56 @@ def _folder(name: str) -> Path:
     return beside if beside.is_dir() else Path.cwd() / name
 
 
-class _BodyLimit(BaseHTTPMiddleware):
+class _BodyLimit:
+    """Reject request bodies over ``limit`` bytes with 413: by ``Content-Length`` before reading, and, for
+    bodies without one (chunked transfer encoding), by reading them here up to the limit before the app sees
+    them (then replayed to it)."""
+
     def __init__(self, app: Any, limit: int):
-        super().__init__(app)
+        self.app = app
         self.limit = limit
 
-    async def dispatch(self, request: Request, call_next: RequestResponseEndpoint) -> Response:
-        size = request.headers.get("content-length")
-        if size is not None and (not size.isdigit() or int(size) > self.limit):
-            return JSONResponse(status_code=413, content={"detail": [
-                {"field": "", "message": f"request body over {self.limit} bytes"}]})
-        return await call_next(request)
+    async def _reject(self, send: Any) -> None:
+        body = json.dumps({"detail": [{"field": "", "message": f"request body over {self.limit} bytes"}]}).encode()
+        await send({"type": "http.response.start", "status": 413,
+                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
+        await send({"type": "http.response.body", "body": body})
+
+    async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        size = dict(scope.get("headers", [])).get(b"content-length")
+        if size is not None:
+            if not size.isdigit() or int(size) > self.limit:
+                await self._reject(send)
+                return
+            await self.app(scope, receive, send)
+            return
+        chunks: list[bytes] = []
+        seen = 0
+        while True:
+            message = await receive()
+            if message["type"] != "http.request":
+                return  # (the client went away)
+            chunk = message.get("body", b"")
+            seen += len(chunk)
+            if seen > self.limit:
+                await self._reject(send)
+                return
+            chunks.append(chunk)
+            if not message.get("more_body", False):
+                break
+        replayed = False
+
+        async def replay() -> dict:
+            nonlocal replayed
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": b"".join(chunks), "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send)
 
 
 def _validation_detail(exc: RequestValidationError) -> list[dict[str, str]]:

@@ -23,7 +23,7 @@ class Limits:
     """
 
     max_body_bytes: int = 2_000_000
-    max_joints: int = 400
+    max_joints: int = 801  # (a chain of max_links links has max_links + 1 joints; a general frame up to 2 per link)
     max_links: int = 400
     max_loads: int = 400
     max_sweep_steps: int = 1000

@@ -19,6 +19,7 @@ __all__ = ["ExprError", "Formula", "parse_formula"]
 
 MAX_FORMULA_LENGTH = 400
 MAX_DEPTH = 40
+MAX_FORMULA_VALUE = 1e12  # |f| and |f'| on 0 <= u <= 1 at most (angles, tapers and loads of a mechanism)
 COMPLEX_STEP = 1e-30
 
 _FUNCTIONS: dict[str, Callable[..., np.ndarray]] = {
@@ -155,7 +156,13 @@ def parse_formula(text: str) -> Formula:
         raise ExprError(f"formula is not valid syntax near column {exc.offset}: {text!r}") from None
     fn = _compile(tree, 0)
     formula = Formula(text, fn)
-    probe = formula(np.linspace(0.0, 1.0, 65))
+    grid = np.linspace(0.0, 1.0, 65)
+    probe = formula(grid)
     if not np.all(np.isfinite(probe)):
         raise ExprError(f"formula {text!r} is not finite and real everywhere on 0 <= u <= 1")
+    slope = formula.derivative(grid)
+    if not np.all(np.isfinite(slope)) or float(np.max(np.abs(probe))) > MAX_FORMULA_VALUE or float(
+            np.max(np.abs(slope))) > MAX_FORMULA_VALUE:
+        raise ExprError(f"formula {text!r} or its derivative is beyond +-{MAX_FORMULA_VALUE:g} (or not finite) "
+                        "somewhere on 0 <= u <= 1; write a smooth function of moderate size")
     return formula

@@ -26,6 +26,7 @@ All numbers inside the model are scaled: lengths by ``L_ref``, forces by
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -236,6 +237,67 @@ def _scales(spec: Spec, units: UnitSystem) -> tuple[float, float]:
     L_ref = float(np.median(lengths))
     EI_ref = float(np.exp(np.mean(np.log(eis)))) if eis else 1.0
     return L_ref, EI_ref
+
+
+SCALE_RANGE = (1e-100, 1e100)  # the reference length (m), rigidity (N m^2) and force (N) of a mechanism
+RELATIVE_RANGE = 1e8           # a link's length and EI within this factor of the mechanism's reference values
+LOAD_RANGE = 1e12              # |load| / (EI/L^2, EI/L, L) at most: beyond, no elastica is resolvable in doubles
+
+
+def _check_reference_scales(spec: Spec, units: UnitSystem, L_ref: float, EI_ref: float) -> None:
+    """Reject a mechanism whose reference length or rigidity (or force EI / L^2) is outside :data:`SCALE_RANGE`,
+    before anything overflows."""
+    lo, hi = SCALE_RANGE
+    if not lo <= L_ref <= hi:
+        raise SpecError([("joints", f"the links' median length is {L_ref:.3g} m, outside {lo:g}..{hi:g} m: check the "
+                          "joint coordinates and the length unit")])
+    if not lo <= EI_ref <= hi:
+        raise SpecError([("links", f"the links' typical EI is {EI_ref:.3g} N m^2, outside {lo:g}..{hi:g}: check EI, "
+                          "the section and the units")])
+    force = EI_ref / L_ref**2
+    if not lo <= force <= hi:
+        raise SpecError([("links", f"the bending force scale EI / L^2 = {force:.3g} N is outside {lo:g}..{hi:g}: "
+                          "check EI, the lengths and the units")])
+
+
+def _check_link_ranges(spec: Spec, links: list[LinkData], units: UnitSystem, L_ref: float) -> None:
+    """Links far shorter or longer, or far stiffer or softer, than the mechanism's reference cannot be resolved
+    in double precision: name them (a far stiffer link can be ``rigid``)."""
+    problems = []
+    for ln in links:
+        if not (1 / RELATIVE_RANGE <= ln.ell <= RELATIVE_RANGE):
+            problems.append((f"links[{ln.index}]", f"link {ln.id} is {ln.ell * L_ref / units.length:.3g} "
+                             f"{spec.units.length} long, {ln.ell:.3g} times the links' median length (at most "
+                             f"{RELATIVE_RANGE:g} apart): move its joints, or merge it with a neighbour"))
+        elif not ln.rigid and not (1 / RELATIVE_RANGE <= ln.ei <= RELATIVE_RANGE):
+            problems.append((f"links[{ln.index}].EI", f"link {ln.id}'s EI is {ln.ei:.3g} times the links' typical "
+                             f"EI (at most {RELATIVE_RANGE:g} apart): check it, or mark a far stiffer link "
+                             "\"rigid\": true"))
+    extent = max(float(np.max(np.abs([[j.x, j.y] for j in spec.joints]))) * units.length / L_ref, 0.0)
+    if extent > RELATIVE_RANGE:
+        problems.append(("joints", f"the joints reach {extent:.3g} times the links' median length from the origin: "
+                         "move the mechanism near the origin"))
+    if problems:
+        raise SpecError(problems)
+
+
+def check_load_values(links: list[LinkData], slots: list[LoadSlot], values: np.ndarray | list[float]) -> None:
+    """Loads beyond :data:`LOAD_RANGE` times the bending scales (a load index P L^2 / EI of 1e12) are named
+    (``values`` scaled, one per slot: a new model's, or new load values on a cached one)."""
+    problems = []
+    for ln in links:
+        if ln.line is not None and not (math.isfinite(ln.line.total) and ln.line.total <= LOAD_RANGE):
+            problems.append((f"links[{ln.index}].line_load", f"the line load of link {ln.id} ({ln.line.what}) adds "
+                             f"up to {ln.line.total:.3g} times the bending force scale EI/L^2 (at most "
+                             f"{LOAD_RANGE:g}): check the values, rho, gravity and the units"))
+    for sl, value in zip(slots, values, strict=True):
+        if not (math.isfinite(value) and abs(value) <= LOAD_RANGE):
+            where = f"loads[{sl.load_index}].{sl.field}" if sl.load_index >= 0 else f"links ({sl.joint}).line_load"
+            problems.append((where, f"{sl.field} is {abs(value):.3g} times the mechanism's bending scale (EI/L^2 for "
+                             f"forces, EI/L for moments, L for motions; at most {LOAD_RANGE:g}): check the value and "
+                             "the units"))
+    if problems:
+        raise SpecError(problems)
 
 
 def _link_data(spec: Spec, k: int, link: Link, units: UnitSystem, L_ref: float, EI_ref: float,
@@ -652,9 +714,11 @@ def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None) 
     spec = load_spec(spec_in)
     units = UnitSystem(LENGTH_UNITS[spec.units.length], FORCE_UNITS[spec.units.force])
     L_ref, EI_ref = _scales(spec, units)
+    _check_reference_scales(spec, units, L_ref, EI_ref)
     F_ref, M_ref = EI_ref / L_ref**2, EI_ref / L_ref
     jidx = spec.joint_index()
     links = [_link_data(spec, k, ln, units, L_ref, EI_ref, jidx) for k, ln in enumerate(spec.links)]
+    _check_link_ranges(spec, links, units, L_ref)
     warnings = [w for ln in links for w in ln.geom.warnings]
     choice = model_choice or spec.solver.model
     inverse = spec.analysis == "inverse"
@@ -679,6 +743,7 @@ def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None) 
                         tb.add(ln.id, "known", [(1.0, tb.q(ln.index, 0, comp), tb.name(ln.index, 0, comp))],
                                f"{val:.6g} (given)", lterms=[(1.0, k)])
     _line_load_rows(tb, spec, links, units, L_ref, F_ref, warnings)
+    check_load_values(links, tb.slots, tb.values)
     nr = len(tb.rows)
     c = np.array([row.const for row in tb.rows], dtype=float)
 

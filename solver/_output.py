@@ -28,6 +28,7 @@ from ._stability import StabilityInfo
 __all__ = ["MIN_SAMPLES", "LinkFields", "build_result"]
 
 MIN_SAMPLES = FIELD_SAMPLES  # samples along every compliant link (at least; more when the solve used more steps)
+MAX_SAMPLES = 513  # ... and at most (a grid of many segments and steps is thinned: bounded answers)
 
 
 @dataclass
@@ -126,7 +127,7 @@ class LinkFields(FieldSource):
         lu = units.length
         Lr = model.L_ref
         disc = prob.disc
-        smp = sampling_problem(prob, MIN_SAMPLES).samples(z)
+        smp = sampling_problem(prob, MIN_SAMPLES).samples(z).thinned(MAX_SAMPLES)
         off = smp.offsets.tolist()
         sls = [slice(off[i], off[i + 1]) for i in range(len(model.links))]
         psi_known = np.concatenate([ln.psi_known(smp.u[sls[ln.index]]) for ln in model.links]) if (  # type: ignore[misc]

@@ -689,6 +689,19 @@ class Samples:
     h: np.ndarray = field(default_factory=lambda: np.zeros(0))
     v: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
+    def thinned(self, most: int) -> Samples:
+        """At most ``most`` samples per link (evenly spaced in the index, both ends kept): a bound on what a
+        result carries when a fine grid (many segments and steps) has far more step nodes."""
+        counts = np.diff(self.offsets)
+        if counts.size == 0 or int(counts.max()) <= most:
+            return self
+        keep = np.concatenate([a + np.unique(np.round(np.linspace(0, c - 1, min(c, most))).astype(int))
+                               for a, c in zip(self.offsets[:-1].tolist(), counts.tolist(), strict=True)])
+        new_counts = np.array([min(c, most) for c in counts.tolist()], dtype=int)
+        offsets = np.concatenate([[0], np.cumsum(new_counts)]).astype(self.offsets.dtype)
+        return Samples(self.u[keep], self.sigma[keep], self.m[keep], self.x[keep], self.y[keep], offsets,
+                       self.link_of[keep], self.h[keep], self.v[keep])
+
     def link(self, i: int) -> dict[str, np.ndarray]:
         """The samples of link ``i`` as a dict of arrays."""
         sl = slice(self.offsets[i], self.offsets[i + 1])

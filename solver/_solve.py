@@ -43,7 +43,7 @@ from ._continuation import (
 )
 from ._kernel import INTEGRATORS
 from ._methods import METHODS, MIN_DAMPING, IterationResult, Method, iterate, unbounded
-from ._model import Model, build_model, reissner_name, reissner_strain
+from ._model import Model, build_model, check_load_values, reissner_name, reissner_strain
 from ._newton import CORRECTIONS, MAX_ITER, SEARCHES, STATUS_MESSAGES
 from ._output import build_result
 from ._result import Result
@@ -56,7 +56,7 @@ from ._shooting import (
     solve_factored,
     step_doubling,
 )
-from ._spec import Load, Spec, load_spec
+from ._spec import Load, Spec, SpecError, load_spec
 from ._stability import StabilityInfo, assess_stability
 from ._threads import small_system_threads
 
@@ -69,6 +69,7 @@ CONTINUATION_TOL = 1e-6   # accuracy of intermediate load steps (only lam = 1 ne
 MODEL_CACHE = 32           # models kept for specs that differ only in load values
 MIN_STEPS = 2
 MAX_REFINEMENTS = 5
+MAX_TOTAL_STEPS = 500_000  # RK steps of one flow evaluation over all links (segments x steps), at most
 SHEAR_SWITCH = 0.5        # auto: axial strain / shear on where their estimated deflection > SHEAR_SWITCH * tol
 MAX_VERIFIED_STEPS = MAX_STEPS // 2  # error-controlled grids stay below the cap so that step doubling doubles
 
@@ -145,8 +146,25 @@ def _rate_static(model: Model) -> _RateStatic:
 
 
 def _steps_for(rho_segment: float, tol: float, order: int) -> int:
+    if not math.isfinite(rho_segment):
+        return MAX_VERIFIED_STEPS
     want = STEP_FACTOR * max(rho_segment, 1.0) * tol ** (-1.0 / order)
     return int(max(MIN_STEPS, min(MAX_VERIFIED_STEPS, math.ceil(want))))
+
+
+def _total_steps(model: Model, disc: Discretization) -> int:
+    """RK steps of one flow evaluation: the sum over compliant links of segments x steps."""
+    return sum(disc.segments[ln.index] * disc.steps[ln.index] for ln in model.links if not ln.rigid)
+
+
+def _within_total(model: Model, disc: Discretization) -> Discretization:
+    """``disc`` with its steps scaled down so that one flow evaluation takes at most :data:`MAX_TOTAL_STEPS`
+    (memory and time stay bounded: the known-function samples alone hold ~100 bytes per step)."""
+    total = _total_steps(model, disc)
+    if total <= MAX_TOTAL_STEPS:
+        return disc
+    f = MAX_TOTAL_STEPS / total
+    return disc.with_steps(tuple(max(1, int(s * f)) for s in disc.steps))
 
 
 def _capped(disc: Discretization) -> Discretization:
@@ -166,7 +184,7 @@ def initial_discretization(model: Model, method: Method, tol: float, rho: np.nda
         elif opts.segments is not None:
             n_seg = opts.segments if method.multiple_shooting else 1
         elif method.multiple_shooting:
-            n_seg = int(min(MAX_SEGMENTS, max(1, math.ceil(r / SEGMENT_RATE))))
+            n_seg = int(min(MAX_SEGMENTS, max(1, math.ceil(r / SEGMENT_RATE)))) if math.isfinite(r) else MAX_SEGMENTS
         else:
             n_seg = 1
         segs.append(n_seg)
@@ -176,7 +194,14 @@ def initial_discretization(model: Model, method: Method, tol: float, rho: np.nda
             steps.append(_steps_for(r / n_seg, tol, tab.order))
     shear = tuple(ln.shear for ln in model.links)
     strain = tuple(ln.strain for ln in model.links)
-    return Discretization(tuple(segs), tuple(steps), shear, tab, strain if any(any(c) for c in strain) else ())
+    disc = Discretization(tuple(segs), tuple(steps), shear, tab, strain if any(any(c) for c in strain) else ())
+    total = _total_steps(model, disc)
+    if total > MAX_TOTAL_STEPS and (opts.steps is not None or opts.segments is not None):
+        field = "solver.steps" if opts.steps is not None else "solver.segments"
+        raise SpecError([(field, f"{total} integration steps per evaluation (segments x steps over the links); at "
+                          f"most {MAX_TOTAL_STEPS}: lower solver.segments / solver.steps, or leave them out (the "
+                          "solver picks them from tol)")])
+    return _within_total(model, disc)
 
 
 def _bounds(prob: Problem, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -465,6 +490,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
             tab = disc.tableau
             want = tuple(max(s, _steps_for(rho_post[i] / disc.segments[i], tol, tab.order)) if opts.steps is None
                          else s for i, s in enumerate(disc.steps))
+            want = _within_total(model, disc.with_steps(want)).steps
             if want != disc.steps:
                 disc = disc.with_steps(want)
                 prob = problem_for(model, disc)
@@ -529,7 +555,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                     r = IterationResult(z_fine, True, r.iterations, dbl.residual, r.message, r.full_steps)
                     prob, disc = dbl.fine, dbl.fine.disc
                 break
-            finer = _capped(disc.refined(1.2 * (estimate / tol) ** (1.0 / disc.tableau.order)))
+            finer = _within_total(model, _capped(disc.refined(1.2 * (estimate / tol) ** (1.0 / disc.tableau.order))))
             if attempt == MAX_REFINEMENTS or finer.steps == disc.steps:
                 break  # out of refinements, or at the step cap: the result says that the estimate exceeds tol
             disc = finer
@@ -593,7 +619,8 @@ def cached_model(spec_in: Spec | dict | str) -> tuple[Model, np.ndarray]:
                 return model, _load_values(model, given)
     spec = load_spec(spec_in)
     # the structure: everything but the load values (which fields carry a load, and unknown loads, count)
-    loads = [(ld.joint, [f for f in _LOAD_FIELDS if getattr(ld, f) is not None], ld.unknown) for ld in spec.loads]
+    loads = [(ld.joint, [f for f in _LOAD_FIELDS if getattr(ld, f) is not None], ld.unknown, ld.follower)
+             for ld in spec.loads]
     key: str | bytes = raw or spec.model_dump_json(exclude={"loads"}) + json.dumps(loads)
     with _MODELS_LOCK:
         model = _MODELS.get(key)
@@ -629,6 +656,7 @@ def _load_values(model: Model, loads: list[Load]) -> np.ndarray:
     for k, slot in enumerate(model.slots):
         if slot.load_index >= 0:
             values[k] = getattr(loads[slot.load_index], slot.field) * slot.scale
+    check_load_values(model.links, model.slots, values)
     return values
 
 

@@ -9,7 +9,7 @@ from specs import cantilever
 
 from solver import METHODS, solve
 from solver._solve import cached_model, richardson_extrapolation
-from solver._spec import SpecError, load_spec
+from solver._spec import Spec, SpecError, load_spec
 
 # (k = P L^2 / EI, force direction alpha): several magnitudes and directions
 TIP_CASES = [(0.5, math.pi / 2), (1.0, math.pi / 2), (3.0, math.pi / 2), (10.0, math.pi / 2),
@@ -288,3 +288,27 @@ def test_large_systems_continue_with_the_secant_predictor():
     assert res.converged, res.message
     assert res._state.z.size > DENSE_LIMIT and res.load_steps > 1
     assert _tip_error(res, 10.0, math.pi / 2) <= 1e-8
+
+
+def test_discretization_beyond_the_step_budget_is_a_spec_error_and_samples_are_bounded():
+    from solver._output import MAX_SAMPLES
+    from solver._solve import MAX_TOTAL_STEPS
+
+    spec = cantilever(P=0.5)
+    spec["solver"].update(segments=400, steps=4000)
+    with pytest.raises(SpecError, match="solver.steps"):
+        solve(spec)
+    spec["solver"].update(segments=100, steps=4000)  # 400000 steps: allowed, but the answer is thinned
+    assert 100 * 4000 <= MAX_TOTAL_STEPS
+    r = solve(spec)
+    assert r.converged and len(r.links[0].samples.u) == MAX_SAMPLES
+    assert r.links[0].samples.u[0] == 0.0 and r.links[0].samples.u[-1] == pytest.approx(1.0)
+
+
+def test_a_follower_flag_is_part_of_the_cached_structure():
+    # two specs that differ only in "follower" are different mechanisms (not one model with other loads)
+    base = cantilever(P=2.0, alpha=math.pi / 2)
+    dead = solve(Spec.model_validate(base))
+    moving = solve(Spec.model_validate({**base, "loads": [{**base["loads"][0], "follower": True}]}))
+    assert dead.stability is not None and moving.stability is None
+    assert abs(dead.joint("J2").x - moving.joint("J2").x) > 1e-3

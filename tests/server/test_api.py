@@ -56,6 +56,48 @@ def test_body_and_spec_limits(client):
     assert r.status_code == 422 and r.json()["detail"][0]["field"] == "steps"
 
 
+def test_chunked_body_over_the_limit_is_413(client):
+    # a body without Content-Length (chunked transfer encoding) is counted as it arrives
+    def chunks():
+        for _ in range(40):
+            yield b" " * 10_000
+    r = client.post("/api/solve", content=chunks(), headers={"content-type": "application/json"})
+    assert r.status_code == 413 and "over 200000 bytes" in r.json()["detail"][0]["message"]
+    r = client.post("/api/solve", content=iter([json.dumps(cantilever()).encode()]),
+                    headers={"content-type": "application/json"})  # a small chunked body still solves
+    assert r.status_code == 200 and r.json()["status"] == "converged"
+
+
+def _mutated(path: str, value) -> dict:  # noqa: ANN001
+    spec = cantilever()
+    target, *keys = path.split(".")
+    obj = spec[target][0] if target in ("links", "joints", "loads") else spec
+    if target == "joints":
+        obj = spec["joints"][1]
+    for k in keys[:-1]:
+        obj = obj.setdefault(k, {})
+    obj[keys[-1]] = value
+    return spec
+
+
+@pytest.mark.parametrize(("path", "value", "field"), [
+    ("links.shape", {"type": "expr", "eta": "u**1e308"}, "links[0].shape.eta"),
+    ("links.shape", {"type": "expr", "eta": "1" + "0" * 50 + "*u"}, "links[0].shape.eta"),
+    ("links.taper", "exp(1000*u)", "links[0].taper"),
+    ("links.EI", 5e-324, "links"),
+    ("links.EI", 1e300, "links"),
+    ("joints.x", 1e300, "joints"),
+    ("joints.x", 1e-300, "joints"),
+    ("links.line_load", {"qy": 1e300}, "links[0].line_load"),
+    ("links.line_load", {"qy": "u**1e308"}, "links[0].line_load.qy"),
+    ("loads.Fy", 1e200, "loads[0].Fy"),
+])
+def test_adversarial_values_are_422_naming_the_field(client, path, value, field):
+    r = client.post("/api/solve", json=_mutated(path, value))
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"][0]["field"] == field, r.json()
+
+
 def test_tables(client):
     r = client.post("/api/tables", json=sixbar())
     assert r.status_code == 200
@@ -143,3 +185,16 @@ def test_arclength_sweep_stream(client):
         assert r.status_code == 200
         lines = [json.loads(x) for x in r.iter_lines() if x]
     assert lines[-1]["type"] == "done" and lines[-1]["turning_points"]
+
+
+def test_a_spec_at_the_documented_link_limit_is_solved():
+    # a chain of exactly max_links links (and max_links + 1 joints) is within the server's limits
+    limits = Limits()
+    n = limits.max_links
+    spec = {"joints": [{"id": f"J{i}", "x": i / n, "y": 0.0, **({"ground": "fixed"} if i == 0 else {})}
+                       for i in range(n + 1)],
+            "links": [{"id": f"L{i}", "start": f"J{i}", "end": f"J{i + 1}", "EI": 1.0} for i in range(n)],
+            "loads": [{"joint": f"J{n}", "Fy": 1.0}], "solver": {"tol": 1e-6}}
+    with TestClient(create_app(limits=limits)) as c:
+        r = c.post("/api/solve", json=spec)
+    assert r.status_code == 200 and r.json()["status"] == "converged", r.text[:300]
