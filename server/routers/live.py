@@ -43,16 +43,27 @@ async def live(ws: WebSocket) -> None:
     latest: list[Any] = []
     wake = asyncio.Event()
 
+    async def refuse(message: str) -> None:
+        await ws.send_json({"id": None, "error": [{"field": "", "message": message}]})
+
     async def receive() -> None:
         while True:
-            text = await ws.receive_text()
+            frame = await ws.receive()
+            if frame["type"] == "websocket.disconnect":
+                raise WebSocketDisconnect(frame.get("code", 1000))
+            text = frame.get("text")
+            if text is None:  # a binary frame: answered, and the connection kept
+                await refuse('send text frames of JSON: {"id": n, "spec": {...}}')
+                continue
             if len(text) > limit:
-                await ws.send_json({"id": None, "error": [{"field": "", "message": f"message over {limit} bytes"}]})
+                await refuse(f"message over {limit} bytes")
                 continue
             try:
                 msg = json.loads(text)
-            except json.JSONDecodeError:
-                await ws.send_json({"id": None, "error": [{"field": "", "message": "not valid JSON"}]})
+            except (ValueError, RecursionError) as exc:  # invalid JSON, a 5000-digit number, deep nesting
+                why = "nested too deeply" if isinstance(exc, RecursionError) else (
+                    "not valid JSON" if isinstance(exc, json.JSONDecodeError) else f"not usable JSON: {exc}")
+                await refuse(why)
                 continue
             latest[:] = [msg]  # supersedes anything not yet started
             wake.set()

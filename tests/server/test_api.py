@@ -198,3 +198,17 @@ def test_a_spec_at_the_documented_link_limit_is_solved():
     with TestClient(create_app(limits=limits)) as c:
         r = c.post("/api/solve", json=spec)
     assert r.status_code == 200 and r.json()["status"] == "converged", r.text[:300]
+
+
+def test_live_websocket_survives_binary_deep_and_huge_number_frames(client):
+    # each bad frame is answered with an error message, and the connection stays usable
+    with client.websocket_connect("/api/live") as ws:
+        ws.send_bytes(b"\x00\x01")
+        assert "text frames" in ws.receive_json()["error"][0]["message"]
+        ws.send_text("[" * 100_000 + "]" * 100_000)
+        assert "nested too deeply" in ws.receive_json()["error"][0]["message"]
+        ws.send_text('{"id": ' + "9" * 5000 + ', "spec": {}}')
+        assert "not usable JSON" in ws.receive_json()["error"][0]["message"]
+        ws.send_text(json.dumps({"id": 7, "spec": cantilever()}))
+        answer = ws.receive_json()
+        assert answer["id"] == 7 and answer["result"]["status"] == "converged"
