@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import threading
 from typing import Any
 
@@ -48,6 +49,37 @@ class SceneView:
         self._lock = threading.Lock()
         self._frames: list[Result] = []
         self._slider: Any = None
+        self._pending: tuple[Result, list[dict[str, Any]]] | None = None
+        self._wake = threading.Condition()
+        self._drawn = 0  # results drawn by the background thread (tests wait on it)
+        threading.Thread(target=self._draw_newest, name="cmech-viser", daemon=True).start()
+
+    def show_soon(self, result: Result, loads: list[dict[str, Any]] | None = None) -> None:
+        """Draw ``result`` on the view's own thread, off the request path; a newer result replaces one not yet
+        drawn (a live drag sends many)."""
+        with self._wake:
+            self._pending = (result, loads or [])
+            self._wake.notify()
+
+    def _draw_newest(self) -> None:
+        while True:
+            with self._wake:
+                while self._pending is None:
+                    self._wake.wait()
+                result, loads = self._pending
+                self._pending = None
+            try:
+                self.show(result, loads)
+            except Exception:  # noqa: BLE001 - a drawing failure must not end the view's thread
+                logging.getLogger("cmech.viser").exception("drawing a result in the 3D view failed")
+            with self._wake:
+                self._drawn += 1
+                self._wake.notify_all()
+
+    def wait_drawn(self, count: int, timeout: float = 10.0) -> bool:
+        """Until ``count`` results have been drawn by :meth:`show_soon` (or ``timeout`` s)."""
+        with self._wake:
+            return self._wake.wait_for(lambda: self._drawn >= count, timeout)
 
     @property
     def url(self) -> str:

@@ -31,7 +31,7 @@ async def _answer(ws: WebSocket, msg: Any) -> str:
     except SpecError as exc:
         return json.dumps({"id": mid, "error": exc.to_list()})
     if app.state.scene is not None:
-        app.state.scene.show(result, [ld.model_dump() for ld in spec.loads])
+        app.state.scene.show_soon(result, [ld.model_dump() for ld in spec.loads])  # (off the request path)
     return with_result({"id": mid}, result)
 
 

@@ -26,7 +26,7 @@ async def solve_spec(spec: Spec, request: Request) -> Response:
         return error_response(exc)
     scene = request.app.state.scene
     if scene is not None:
-        scene.show(result, [ld.model_dump() for ld in checked.loads])
+        scene.show_soon(result, [ld.model_dump() for ld in checked.loads])  # (off the request path)
     return result_response(result)
 
 

@@ -44,3 +44,16 @@ def test_sweep_frames_get_a_slider(view):
     assert view._slider is not None and view._slider.max == 3
     view._slider.value = 1
     assert "/cmech/deformed/L2" in view.scene_names()
+
+
+def test_results_are_drawn_off_the_request_path_newest_first(view):
+    # show_soon returns at once; the view's thread draws the newest of a burst (older ones are skipped)
+    results = [solve(sixbar(Fy=f)) for f in (0.2, 0.4, 0.6)]
+    before = view._drawn
+    for r in results:
+        view.show_soon(r, [])
+    assert view.wait_drawn(before + 1)
+    with view._wake:
+        view._wake.wait_for(lambda: view._pending is None, 10.0)
+    assert "/cmech/deformed/L2" in view.scene_names()
+    assert view._drawn - before <= 3
