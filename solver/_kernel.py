@@ -32,12 +32,13 @@ Integrator coefficients are data (Butcher tableaux in :data:`INTEGRATORS`).
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numba import njit
-from scipy.integrate import DOP853, RK45
 
 __all__ = ["Tableau", "INTEGRATORS", "flow_segments", "flow_segments_opt", "MODE_FORWARD", "MODE_INVERSE"]
 
@@ -78,10 +79,8 @@ def _series_rule(degree: int) -> Tableau:
     return Tableau(f"series{degree}", np.zeros((1, 1)), np.ones(1), np.zeros(1), degree - 1, series=degree)
 
 
-def _square(a: np.ndarray, s: int) -> np.ndarray:
-    out = np.zeros((s, s))
-    out[: a.shape[0], : a.shape[1]] = a
-    return out
+_TABLES = json.loads((Path(__file__).with_name("tableaux.json")).read_text())
+"""Dormand-Prince tableaux as data (``solver/tableaux.json``; the tests check them against scipy's)."""
 
 
 INTEGRATORS: dict[str, Tableau] = {
@@ -92,14 +91,8 @@ INTEGRATORS: dict[str, Tableau] = {
         np.array([0, 0.5, 0.5, 1.0]),
         4,
     ),
-    "dopri5": Tableau(
-        "dopri5", _square(np.asarray(RK45.A, float), RK45.n_stages), np.asarray(RK45.B, float),
-        np.asarray(RK45.C, float), 5,
-    ),
-    "dop853": Tableau(
-        "dop853", _square(np.asarray(DOP853.A, float), DOP853.n_stages), np.asarray(DOP853.B, float),
-        np.asarray(DOP853.C[: DOP853.n_stages], float), 8,
-    ),
+    **{name: Tableau(name, np.asarray(t["A"], float), np.asarray(t["b"], float), np.asarray(t["c"], float),
+                     int(t["order"])) for name, t in _TABLES.items() if not name.startswith("_")},
     **{f"series{d}": _series_rule(d) for d in range(2, 8)},
 }
 """Segment integrators by name: explicit Runge-Kutta tableaux and the power series of App. D

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.polynomial import polynomial as P
-from scipy.interpolate import CubicSpline
 
 from ._expr import parse_formula
 from ._spec import Link, SpecError
@@ -118,6 +117,8 @@ def _points_shape(link: Link, start: complex, end: complex) -> tuple[ArrayFn, Ar
     if np.any(steps == 0.0):
         raise ValueError("consecutive points coincide; remove duplicates (the joints are the first and last points)")
     t = np.concatenate([[0.0], np.cumsum(steps)])
+    from scipy.interpolate import CubicSpline  # (imported here: only spline shapes need it, and it is slow)
+
     spline = CubicSpline(t, np.column_stack([pts.real, pts.imag]), bc_type="not-a-knot")
     tt = np.linspace(0.0, t[-1], 4001)
     d = spline(tt, 1)

@@ -58,3 +58,17 @@ def test_integrators_reach_their_order(name, expected_order):
         errs.append(np.max(np.abs(y1[0] - exact)))
     observed = np.log2(errs[0] / errs[1])
     assert observed > expected_order - 0.6
+
+
+def test_tableaux_data_are_scipys():
+    # the Dormand-Prince tableaux are data (solver/tableaux.json); every coefficient is scipy's
+    from scipy.integrate import DOP853, RK45
+
+    for name, ref, stages in (("dopri5", RK45, RK45.n_stages), ("dop853", DOP853, DOP853.n_stages)):
+        tab = INTEGRATORS[name]
+        A = np.zeros((stages, stages))
+        A[: np.asarray(ref.A).shape[0], : np.asarray(ref.A).shape[1]] = ref.A
+        np.testing.assert_array_equal(tab.A, A)
+        np.testing.assert_array_equal(tab.b, np.asarray(ref.B, float))
+        np.testing.assert_array_equal(tab.c, np.asarray(ref.C[:stages], float))
+        assert tab.order == ref.order
