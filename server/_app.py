@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 from typing import Any
@@ -24,9 +25,15 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _folder(name: str) -> Path:
-    """The source tree's folder, else the working directory's (an installed package, e.g. in Docker)."""
+    """The source tree's folder; else the installed data package's (``cmech_web``, ``cmech_examples``: the
+    wheel ships them); else the working directory's."""
     beside = ROOT / name
-    return beside if beside.is_dir() else Path.cwd() / name
+    if beside.is_dir():
+        return beside
+    spec = importlib.util.find_spec(f"cmech_{name}")
+    if spec is not None and spec.submodule_search_locations:
+        return Path(next(iter(spec.submodule_search_locations)))
+    return Path.cwd() / name
 
 
 class _BodyLimit:
