@@ -219,8 +219,17 @@ def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, me
         elif ex.kind == "M":
             unknown[ex.label] = float(z[6 * nl + k]) * Mr / units.moment
     status: Literal["converged", "failed"] = "converged" if converged else "failed"
-    if converged and estimate is not None and estimate > tol:
-        message = f"converged, but the error estimate {estimate:.2g} exceeds tol {tol:.0e}"
+    if converged and estimate is not None and math.isinf(estimate):
+        status, estimate = "failed", None  # (the solver's marker of a step-doubling check that failed)
+        message = ("no error estimate: the step-doubling check failed (a singular Jacobian or a non-finite flow "
+                   "on the finer grid), so the answer's accuracy is unknown. " + message.removeprefix("converged")
+                   .lstrip("; "))
+    elif converged and estimate is not None and estimate > tol:
+        # "converged" means within tol: the equilibrium equations are met, but not to the accuracy asked
+        status = "failed"
+        message = (f"the error estimate {estimate:.2g} exceeds tol {tol:.0e}: the equations were solved on a grid "
+                   "too coarse for tol (the steps reached their cap; leave solver.steps out, or loosen tol). "
+                   + message.removeprefix("converged").lstrip("; "))
     stab = None
     if stability is not None and converged:
         # (9 digits: the discretized test resolves ~1e-5 relative, and BLAS kernels differ in the last

@@ -352,6 +352,18 @@ def _richardson(prob: Problem, r: IterationResult, load_unit: np.ndarray) -> _Do
                                       fine._flow_args, fine._asm_args), fine)
 
 
+def _halving_estimate(model: Model, prob: Problem, r: IterationResult, load_unit: np.ndarray) -> float:
+    """Where the step cap stops the doubling (prescribed steps near :data:`MAX_STEPS`): the step-doubling
+    estimate of the grid with half the steps against this one, an upper bound of this grid's error (``inf``
+    when even that cannot be formed)."""
+    if r.jac is None or prob.doubled() is not None:
+        return math.inf
+    coarse = problem_for(model, prob.disc.with_steps(tuple(max(1, s // 2) for s in prob.disc.steps)))
+    out = step_doubling(r.z, coarse.end_states(r.z), r.jac, load_unit, coarse._flow_args, coarse._asm_args,
+                        prob._flow_args, prob._asm_args)
+    return float(out[0])
+
+
 @dataclass
 class _Doubling:
     """A step-doubling check: the estimate of the coarse solution's error, the doubled problem and
@@ -533,9 +545,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
             dbl = first_check if attempt == 0 and first_check is not None else _richardson(prob, r, run.load_unit)
             first_check = None
             if dbl is None:
-                estimate = None
-                r.message = ("converged; no error estimate: the step-doubling check failed (singular Jacobian "
-                             "or a non-finite flow on the finer grid)")
+                estimate = math.inf  # (build_result: no estimate, not converged)
                 break
             estimate = dbl.estimate
             verified = disc
@@ -564,6 +574,10 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
             if not r.converged:
                 estimate = None  # the estimate belonged to the coarser grid's solution
                 break
+    elif r.converged and warm is None:
+        # prescribed steps: no refinement, but the answer still carries its error estimate
+        dbl = first_check if first_check is not None else _richardson(prob, r, run.load_unit)
+        estimate = dbl.estimate if dbl is not None else _halving_estimate(model, prob, r, run.load_unit)
     if not r.converged and "singular" in r.message and r.jac is not None:
         r.message += _free_motion(model, prob, r.jac)
     if E_answer is None:

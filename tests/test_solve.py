@@ -166,9 +166,10 @@ FOURBAR_PINNED = {
 
 def test_zero_load_on_a_mechanism_is_a_result_without_estimate():
     """The undeformed pinned four-bar is an equilibrium at zero load, but its Jacobian is singular: the
-    step-doubling estimate cannot be formed; the solve says so instead of raising."""
+    step-doubling estimate cannot be formed; the solve says so instead of raising, and without an estimate
+    the answer is not called converged."""
     res = solve({**FOURBAR_PINNED, "loads": [{"joint": "B", "Fx": 0.0}]})
-    assert res.converged and res.error_estimate is None
+    assert res.status == "failed" and res.error_estimate is None
     assert "no error estimate" in res.message
     assert res.joint("B").dx == pytest.approx(0.0, abs=1e-12)
 
@@ -181,7 +182,7 @@ def test_step_cap_reports_the_estimate_above_tol():
     tip = res.joint("J2")
     err = math.hypot(tip.x - x, tip.y - y)
     assert res.error_estimate is not None and res.error_estimate > 1e-8
-    assert "exceeds tol" in res.message
+    assert "exceeds tol" in res.message and res.status == "failed"  # (within tol or not converged)
     assert err <= res.error_estimate
 
 
@@ -204,7 +205,8 @@ def test_the_answer_beats_the_fixed_grid_it_was_checked_on(tol):
     # tol's residual; the estimate step makes it exact before extrapolating)
     res = solve(cantilever(P=1.0, tol=tol))
     fixed = solve(cantilever(P=1.0, tol=1e-12, steps=res.links[0].steps, segments=res.links[0].segments))
-    assert res.converged and fixed.converged
+    # (the fixed grid solves its equations to 1e-12, but is coarser than tol 1e-12 asks: its own estimate says so)
+    assert res.converged and fixed.residual <= 1e-12 and fixed.error_estimate is not None
     err, err_fixed = _tip_error(res, 1.0, math.pi / 2), _tip_error(fixed, 1.0, math.pi / 2)
     assert err < 0.5 * err_fixed
     assert res.error_estimate is not None and err <= res.error_estimate
