@@ -328,6 +328,36 @@ def _free_motion(model: Model, prob: Problem, J: np.ndarray) -> str:
     return f"; the free motion involves {', '.join(names)} (smallest singular value {s[-1]:.1e})"
 
 
+SINGULAR_RATIO = 1e-10  # sigma_min / sigma_max of the Jacobian below this: singular
+
+
+def _singular_reason(model: Model, prob: Problem, J: np.ndarray) -> str:
+    """Why a converged state's Jacobian is singular, when it is: forces the inextensible model cannot
+    determine (statically indeterminate), or a free motion (a mechanism); "" when it is regular or too
+    large to check densely."""
+    if J.shape[0] > 1500:
+        return ""
+    try:
+        _, sv, vt = np.linalg.svd(prob.dense_jacobian(J))
+    except np.linalg.LinAlgError:
+        return ""
+    if not sv[-1] <= SINGULAR_RATIO * max(float(sv[0]), 1.0):
+        return ""
+    v = np.abs(vt[-1][: model.n_unknowns])
+    nl = len(model.links)
+    force = np.zeros(model.n_unknowns, dtype=bool)
+    force[[6 * i + k for i in range(nl) for k in (4, 5)]] = True
+    force[6 * nl:] = True  # reactions and load factors
+    share = float(np.sum(v[force] ** 2) / max(float(np.sum(v**2)), 1e-300))
+    labels = model.unknown_labels()
+    top = [labels[i] for i in np.argsort(v)[::-1][:3] if v[i] > 0.2 * v.max()]
+    if share > 0.9:
+        return (f"statically indeterminate: the forces {', '.join(top)} are not determined by inextensible links "
+                "(a straight link between two supports carries any axial force); give the links EA with "
+                "solver.model \"extensible\", or release a support")
+    return f"the mechanism can move freely: the free motion involves {', '.join(top)}; add a support or a clamp"
+
+
 def corrector_gap(prob: Problem, z_prev: np.ndarray, z_pred: np.ndarray, z_new: np.ndarray) -> tuple[float, float]:
     """The branch guard of predictor-corrector steps (:func:`solver._continuation.gap`): ``(jump, limit)``;
     a corrector with ``jump > limit`` has likely reached another branch."""
@@ -546,6 +576,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
             first_check = None
             if dbl is None:
                 estimate = math.inf  # (build_result: no estimate, not converged)
+                if r.jac is not None:
+                    r.message = _singular_reason(model, prob, r.jac) or r.message
                 break
             estimate = dbl.estimate
             verified = disc

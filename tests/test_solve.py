@@ -314,3 +314,14 @@ def test_a_follower_flag_is_part_of_the_cached_structure():
     moving = solve(Spec.model_validate({**base, "loads": [{**base["loads"][0], "follower": True}]}))
     assert dead.stability is not None and moving.stability is None
     assert abs(dead.joint("J2").x - moving.joint("J2").x) > 1e-3
+
+
+def test_axial_force_between_two_supports_is_indeterminate_without_ea():
+    # a straight inextensible link between two fixed supports: any axial force is an equilibrium
+    spec = {"joints": [{"id": "A", "x": 0.0, "y": 0.0, "ground": "fixed"}, {"id": "B", "x": 1.0, "y": 0.0,
+                                                                         "ground": "fixed"}],
+            "links": [{"id": "L1", "start": "A", "end": "B", "EI": 1.0}], "loads": []}
+    res = solve(spec)
+    assert res.status == "failed" and "statically indeterminate" in res.message and "h1" in res.message
+    res = solve({**spec, "links": [{**spec["links"][0], "EA": 100.0}], "solver": {"model": "extensible"}})
+    assert res.converged and res.links[0].h == pytest.approx(0.0, abs=1e-12)
