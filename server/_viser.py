@@ -50,6 +50,7 @@ class SceneView:
         self._frames: list[Result] = []
         self._slider: Any = None
         self._pending: tuple[Result, list[dict[str, Any]]] | None = None
+        self._framed: tuple[np.ndarray, float] | None = None  # the camera's last target: centre, extent (m)
         self._wake = threading.Condition()
         self._drawn = 0  # results drawn by the background thread (tests wait on it)
         threading.Thread(target=self._draw_newest, name="cmech-viser", daemon=True).start()
@@ -108,6 +109,28 @@ class SceneView:
 
             self._draw(frames[-1], [])
 
+    def _frame_camera(self, xs: np.ndarray, ys: np.ndarray, result: Result, f: float) -> None:
+        """Aim the camera at the mechanism (undeformed and deformed, metres) from above: the initial and
+        "Reset View" pose always, the connected clients' cameras only when the mechanism moved or changed size
+        noticeably (a live edit does not pull a camera the user has turned)."""
+        dx = np.concatenate([xs, [j.x * f for j in result.joints]])
+        dy = np.concatenate([ys, [j.y * f for j in result.joints]])
+        center = np.array([0.5 * (dx.min() + dx.max()), 0.5 * (dy.min() + dy.max()), 0.0])
+        extent = float(max(np.ptp(dx), np.ptp(dy), 1e-9))
+        position = center + np.array([0.0, 0.0, 1.6 * extent])
+        cam = self.server.initial_camera
+        cam.look_at = tuple(center)
+        cam.position = tuple(position)
+        cam.up = (0.0, 1.0, 0.0)
+        old = self._framed
+        self._framed = (center, extent)
+        if old is not None and np.linalg.norm(center - old[0]) <= 0.3 * extent and 0.7 <= extent / old[1] <= 1.4:
+            return
+        for client in self.server.get_clients().values():
+            client.camera.look_at = tuple(center)
+            client.camera.position = tuple(position)
+            client.camera.up_direction = (0.0, 1.0, 0.0)
+
     def _draw(self, result: Result, loads: list[dict[str, Any]]) -> None:
         scene = self.server.scene
         f = LENGTH_UNITS.get(result.units.get("length", "m"), 1.0)
@@ -115,6 +138,7 @@ class SceneView:
         ys = np.concatenate([np.asarray(ln.undeformed["y"]) for ln in result.links]) * f
         extent = float(max(np.ptp(xs), np.ptp(ys), 1e-9))
         mscale = max((ln.max_abs_M for ln in result.links), default=0.0)
+        self._frame_camera(xs, ys, result, f)
         with self.server.atomic():
             scene.reset()
             for ln in result.links:

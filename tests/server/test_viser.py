@@ -57,3 +57,17 @@ def test_results_are_drawn_off_the_request_path_newest_first(view):
         view._wake.wait_for(lambda: view._pending is None, 10.0)
     assert "/cmech/deformed/L2" in view.scene_names()
     assert view._drawn - before <= 3
+
+
+def test_the_camera_frames_the_mechanism(view):
+    # the initial ("Reset View") camera looks at the mechanism's centre from above, at a distance of its size
+    spec = sixbar(Fy=1.0)
+    res = solve(spec)
+    view.show(res, spec["loads"])
+    xs = [j.x for j in res.joints]
+    ys = [j.y for j in res.joints]
+    look = view.server.initial_camera.look_at
+    pos = view.server.initial_camera.position
+    assert min(xs) <= look[0] <= max(xs) and min(ys) <= look[1] <= max(ys)
+    size = max(max(xs) - min(xs), max(ys) - min(ys))
+    assert 0.5 * size <= pos[2] - look[2] <= 5 * size
