@@ -241,7 +241,7 @@ def _scales(spec: Spec, units: UnitSystem) -> tuple[float, float]:
 
 SCALE_RANGE = (1e-100, 1e100)  # the reference length (m), rigidity (N m^2) and force (N) of a mechanism
 RELATIVE_RANGE = 1e8           # a link's length and EI within this factor of the mechanism's reference values
-LOAD_RANGE = 1e12              # |load| / (EI/L^2, EI/L, L) at most: beyond, no elastica is resolvable in doubles
+LOAD_RANGE = 1e6               # |load| / (EI/L^2, EI/L, L) at most (a load index P L^2 / EI of 1e6 wraps a link)
 
 
 def _check_reference_scales(spec: Spec, units: UnitSystem, L_ref: float, EI_ref: float) -> None:
@@ -549,6 +549,8 @@ def _joint_rows(tb: _TableBuilder, spec: Spec, ji: int, ends: list[tuple[int, in
             tb.add(jid, "angle", [(1.0, q(li, e, "sigma"), nm(li, e, "sigma"))],
                    f"{k0:.6g} [{kap}{tb.lnum(li)}({e})]" + (f" + rotation({jid})" if rot else ""), const=float(k0),
                    lterms=lterms)
+        for mload in load_fields("M"):  # a moment on a clamped support goes into its reaction: a slot, in no row
+            tb.slot(jid, "M", mload[0], mload[1], moment_scale)
         return
     for (la, ea), (lb, eb) in zip(ends[:-1], ends[1:], strict=True):
         ka = tb.links[la].kappa_angle(np.array([float(ea)]))[0]

@@ -564,6 +564,11 @@ def _check_references(spec: Spec) -> list[tuple[str, str]]:
             problems.append((f"loads[{i}].follower", f"a follower force needs a free joint of a forward analysis; "
                              f"joint {joint.id} is grounded" if joint.ground is not None else
                              "follower forces are for forward analyses"))
+        elif load.follower and any(ld.joint == load.joint and any(getattr(ld, f) is not None
+                                                                  for f in ("dx", "dy", "rotation"))
+                                   for ld in spec.loads):
+            problems.append((f"loads[{i}].follower", f"joint {joint.id} has a prescribed motion: its force is a "
+                             "reaction there, and a follower force on it is not defined; load another joint"))
         elif load.follower and joint.type == "revolute" and link_count[joint.id] > 1:
             problems.append((f"loads[{i}].follower", f"joint {joint.id} is a pin between links: the direction a "
                              "follower force turns with is not defined; make the joint clamped"))

@@ -325,3 +325,18 @@ def test_axial_force_between_two_supports_is_indeterminate_without_ea():
     assert res.status == "failed" and "statically indeterminate" in res.message and "h1" in res.message
     res = solve({**spec, "links": [{**spec["links"][0], "EA": 100.0}], "solver": {"model": "extensible"}})
     assert res.converged and res.links[0].h == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_moment_on_a_clamped_support_goes_into_its_reaction():
+    # (it used to be dropped: the reactions then did not balance the applied loads)
+    spec = cantilever(P=0.5)
+    base = solve(spec).reactions[0].M
+    spec["loads"].append({"joint": "J1", "M": 0.3})
+    assert solve(spec).reactions[0].M == pytest.approx(base - 0.3, abs=1e-12)
+
+
+def test_a_follower_force_at_a_joint_with_a_prescribed_motion_is_rejected():
+    spec = cantilever(P=0.5)
+    spec["loads"] = [{"joint": "J2", "Fy": 0.5, "follower": True}, {"joint": "J2", "dx": 0.1}]
+    with pytest.raises(SpecError, match="follower"):
+        solve(spec)
