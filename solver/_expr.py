@@ -63,7 +63,10 @@ def _compile(node: ast.AST, depth: int) -> Node:
     if isinstance(node, ast.Constant):
         if isinstance(node.value, bool) or not isinstance(node.value, int | float):
             raise ExprError(f"only numbers are allowed as constants, got {node.value!r}")
-        value = float(node.value)
+        try:
+            value = float(node.value)
+        except OverflowError:
+            raise ExprError(f"the number {str(node.value)[:20]}... is too large for a formula") from None
         return lambda u: np.full_like(u, value)
     if isinstance(node, ast.Name):
         if node.id == "u":

@@ -55,12 +55,14 @@ from ._matching import maximum_bipartite_matching
 from ._model import N_E, Model
 from ._series import DEFAULT_GAUSS_POINTS, flow_segments_series, gauss_rule
 from ._shapes import gauss_legendre_panels
+from ._spec import SpecError
 
 __all__ = ["Discretization", "Problem", "System", "Samples", "problem_for", "sampling_problem", "FIELD_SAMPLES",
            "DENSE_LIMIT", "solve_linear", "maxabs", "maxabs_masked", "JAC_NONE", "JAC_DENSE", "JAC_BAND",
            "jacobian_times", "dense_from_band"]
 
 DENSE_LIMIT = 400
+DENSE_MAX_UNKNOWNS = 8000  # a shooting system without a narrow band is refused above this (a 0.5 GiB dense J)
 SINGULAR_GROWTH = 1e12  # |x| / (1 + |rhs|) beyond this means a singular Jacobian
 MAX_STEPS = 4000
 _GETRS = scipy.linalg.lapack.dgetrs
@@ -111,8 +113,6 @@ class Discretization:
 
 def _check_series_link(ln, inverse: bool, shear: float, name: str) -> None:
     """The power series flow needs constant curvature, a uniform section, no shear, forward mode."""
-    from ._spec import SpecError
-
     u = np.linspace(0.0, 1.0, 17)
     curv = ln.geom.deta(u)
     why = ("inverse analyses" if inverse else "shear or axial strain" if shear > 0 else
@@ -238,7 +238,9 @@ class Problem:
                 # the force columns of a segment: the link's h, v, its line load factor q (-1: none) and
                 # start position (a follower pressure's force depends on the position relative to it)
                 qcol = 6 * nl + ln.q_extra if ln.q_extra >= 0 else -1
-                hv_cols.append([6 * ln.index + 4, 6 * ln.index + 5, qcol, 6 * ln.index + 2, 6 * ln.index + 3])
+                pressed = ln.line is not None and ln.line.pressure != 0.0
+                xl, yl = (6 * ln.index + 2, 6 * ln.index + 3) if pressed else (-1, -1)
+                hv_cols.append([6 * ln.index + 4, 6 * ln.index + 5, qcol, xl, yl])
             self.last_seg[ln.index] = len(seg_link) - 1
         self.n = off
         self.seg_link = np.array(seg_link)
@@ -393,6 +395,10 @@ class Problem:
             J0B = np.zeros((n, band_width(band)))
             J0B[band[5][J0c.row], band[6][J0c.col] - band[5][J0c.row] + band[3]] = J0c.data
         else:
+            if n > DENSE_MAX_UNKNOWNS:
+                raise SpecError([("solver.segments", f"the shooting system has {n} unknowns and no narrow band, so "
+                                  f"its dense Jacobian would take {8 * n * n / 2**30:.1f} GiB (at most "
+                                  f"{DENSE_MAX_UNKNOWNS} unknowns): use fewer segments per link")])
             J0 = np.zeros((n, n))
             J0[J0c.row, J0c.col] = J0c.data
         sparse_rows = (be.indptr.astype(np.int64), be.indices.astype(np.int64), be.data.astype(float),
@@ -480,8 +486,11 @@ class Problem:
         else None.  Computed once per problem (it does not depend on load values)."""
         if self._zero is None:
             z0 = self.initial_guess()
-            G, J, ok = self.residual_jacobian(z0, 0.0)
             zero: tuple | bool = False
+            if self.n > DENSE_LIMIT:  # (only small systems keep dense factors: no dense J for large ones)
+                self._zero = zero
+                return None
+            G, J, ok = self.residual_jacobian(z0, 0.0)
             if ok and J is not None and maxabs(G) <= ZERO_LOAD_RESIDUAL and J.shape[0] <= DENSE_LIMIT:
                 with warnings.catch_warnings():  # a singular J is detected below, not warned about
                     warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
@@ -555,6 +564,10 @@ class Problem:
         """
         m = self.model
         w = m.load_values if loads is None else loads
+        if jacobian and self.n > DENSE_MAX_UNKNOWNS:
+            raise SpecError([("solver", f"this analysis needs the dense Jacobian of {self.n} unknowns "
+                              f"({8 * self.n**2 / 2**30:.1f} GiB; at most {DENSE_MAX_UNKNOWNS}): use fewer segments "
+                              "per link, or set solver.stable_path false")])
         y1, S, _, ok = _all_flows(z, jacobian, False, *self._flow_args)
         self._remember(z.tobytes(), y1)
         G, J = _assemble(z, y1, S, lam * (m.BL @ w), JAC_DENSE if jacobian else JAC_NONE, *self._asm_args)
@@ -752,9 +765,12 @@ def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps
         hve[r, 1] = z[force_cols[k, 1]]
         if force_cols[k, 2] >= 0:
             q = z[force_cols[k, 2]]
-            qp = q * seg_pressure[k]
-            hve[r, 0] += q * seg_H0[k, 0] + qp * (y0e[r, 3] - z[force_cols[k, 4]])
-            hve[r, 1] += q * seg_H0[k, 1] - qp * (y0e[r, 2] - z[force_cols[k, 3]])
+            hve[r, 0] += q * seg_H0[k, 0]
+            hve[r, 1] += q * seg_H0[k, 1]
+            if force_cols[k, 3] >= 0:  # (a follower pressure: the force depends on the link start position)
+                qp = q * seg_pressure[k]
+                hve[r, 0] += qp * (y0e[r, 3] - z[force_cols[k, 4]])
+                hve[r, 1] -= qp * (y0e[r, 2] - z[force_cols[k, 3]])
             hve[r, 2] = q
     loaded = aux.shape[3] > 4 or par.shape[1] > 7
     y1e = np.empty((ke, 4))
@@ -784,10 +800,10 @@ def _all_flows(z, sens, record, series, curv, gnodes, gweights, par, aux, nsteps
                 S[k, i, c] = Se[r, i, c]
         if force_cols[k, 2] >= 0:
             q = hve[r, 2]
-            p = seg_pressure[k]
+            p = seg_pressure[k] if force_cols[k, 3] >= 0 else 0.0
             qp = q * p
-            xr = y0e[r, 2] - z[force_cols[k, 3]]
-            yr = y0e[r, 3] - z[force_cols[k, 4]]
+            xr = y0e[r, 2] - z[force_cols[k, 3]] if force_cols[k, 3] >= 0 else 0.0
+            yr = y0e[r, 3] - z[force_cols[k, 4]] if force_cols[k, 4] >= 0 else 0.0
             for i in range(4):
                 sh, sv = Se[r, i, 4], Se[r, i, 5]
                 S[k, i, 2] -= qp * sv
@@ -1077,6 +1093,7 @@ def step_doubling(z, y1c, J, load, flow, asm, flow_fine, asm_fine):  # pragma: n
 
 BANDED_MIN = 150          # unknowns from which the shooting system is factored as a band (when narrow)
 BANDED_MAX_WIDTH = 1 / 6  # ... of lower + upper bandwidth at most this fraction of the unknowns
+BAND_MAX_BYTES = 2**30    # ... and its band storage at most this large (else the dense limit decides)
 
 
 def _band_layout(n: int, j0_rows: np.ndarray, j0_cols: np.ndarray, end_rows: np.ndarray, end_cols: np.ndarray,
@@ -1128,7 +1145,8 @@ def _band_layout(n: int, j0_rows: np.ndarray, j0_cols: np.ndarray, end_rows: np.
     rows_p = row_of[perm]
     inv_row = np.empty(n, dtype=np.int64)
     inv_row[rows_p] = np.arange(n)  # equation -> its position
-    return (bool(kl + ku <= BANDED_MAX_WIDTH * n), perm, rows_p, np.int64(kl), np.int64(ku), inv_row, inv)
+    use = kl + ku <= BANDED_MAX_WIDTH * n and 8 * n * (2 * kl + ku + 1) <= BAND_MAX_BYTES
+    return (bool(use), perm, rows_p, np.int64(kl), np.int64(ku), inv_row, inv)
 
 
 @njit(cache=True, nogil=True)

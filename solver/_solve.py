@@ -313,7 +313,10 @@ def _on_stable_path(run: _Runner, prob: Problem) -> tuple[IterationResult | None
 
 
 def _free_motion(model: Model, prob: Problem, J: np.ndarray) -> str:
-    """Name the unknowns of the Jacobian's (near) null vector: what can move freely."""
+    """Name the unknowns of the Jacobian's (near) null vector: what can move freely ("" for systems too large
+    for a dense SVD)."""
+    if J.shape[0] > 1500:
+        return ""
     try:
         _, s, vt = np.linalg.svd(prob.dense_jacobian(J))
     except np.linalg.LinAlgError:

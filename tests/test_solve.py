@@ -340,3 +340,14 @@ def test_a_follower_force_at_a_joint_with_a_prescribed_motion_is_rejected():
     spec["loads"] = [{"joint": "J2", "Fy": 0.5, "follower": True}, {"joint": "J2", "dx": 0.1}]
     with pytest.raises(SpecError, match="follower"):
         solve(spec)
+
+
+def test_a_system_too_large_to_factor_is_refused_before_allocating():
+    # 100 links x 400 segments: 160200 unknowns whose band (the segments of a link share its forces) would
+    # take gigabytes; a clear error instead of a MemoryError (or the OOM killer)
+    spec = {"joints": [{"id": "J0", "x": 0.0, "y": 0.0, "ground": "fixed"}]
+            + [{"id": f"J{i}", "x": i / 100, "y": 0.0} for i in range(1, 101)],
+            "links": [{"id": f"L{i}", "start": f"J{i}", "end": f"J{i + 1}", "EI": 1.0} for i in range(100)],
+            "loads": [{"joint": "J100", "Fy": 1.0}], "solver": {"segments": 400}}
+    with pytest.raises(SpecError, match="solver.segments"):
+        solve(spec)
