@@ -80,6 +80,8 @@ def _result_static(model: Model) -> _ResultStatic:
         rs = np.zeros((3 * len(react), len(model.slots)))  # the joint's own loads (they add up)
         for r, ji in enumerate(react):
             jt = joints[ji]
+            # a joint carries a moment reaction when clamped, or a pin whose one link has a prescribed rotation
+            clamped = jt.type == "clamped" or ((jt.id, "rotation") in slot_of and len(attached[ji]) == 1)
             for k, e in attached[ji]:
                 sign = 1.0 if e == 1 else -1.0
                 R[3 * r, 10 * k + 8] += sign
@@ -87,10 +89,10 @@ def _result_static(model: Model) -> _ResultStatic:
                 if e == 1:
                     R1[3 * r, 2 * k] += 1.0
                     R1[3 * r + 1, 2 * k + 1] += 1.0
-                if jt.type == "clamped":
+                if clamped:
                     R[3 * r + 2, 10 * k + 1 + 4 * e] += sign
             for q, f in enumerate(("Fx", "Fy", "M")):
-                if f != "M" or jt.type == "clamped":
+                if f != "M" or clamped:
                     for k in slot_of.get((jt.id, f), []):
                         rs[3 * r + q, k] = 1.0
         start_xy = np.array([model.joint_pos[ln.start] for ln in model.links], dtype=float).reshape(-1, 2)

@@ -36,6 +36,7 @@ __all__ = [
 MAX_JOINTS = 2000
 MAX_LINKS = 2000
 MAX_LOADS = 2000
+DEFAULT_TIME_LIMIT = 10.0  # s: a solve never runs unbounded unless asked to (solver.time_limit null)
 _ID_PATTERN = r"^[A-Za-z_][A-Za-z0-9_\-]{0,31}$"
 
 JOINT_CHECKS = ("x", "y", "dx", "dy", "rotation", "Rx", "Ry", "M")
@@ -189,6 +190,13 @@ class Section(_Base):
     def _complete(self) -> Section:
         if self.I is None and (self.b is None or self.h is None):
             raise ValueError("give the second moment of area I, or a rectangle b and h")
+        try:
+            values = [self.E * self.second_moment, self.area or 1.0, self.E * (self.area or 1.0)]
+        except OverflowError:
+            values = [math.inf]
+        if not all(math.isfinite(v) and v > 0 for v in values):
+            raise ValueError("the section's rigidities (E I, E A) are not finite positive numbers: check E, I, "
+                             "b, h and A")
         return self
 
     @property
@@ -398,7 +406,9 @@ class SolverOptions(_Base):
     max_iterations: Annotated[int, Field(ge=1, le=1000)] = 60
     continuation: bool = True
     closure_tol: Annotated[float, Field(gt=0, le=0.05)] = 1e-3
-    time_limit: Annotated[float, Field(gt=0)] | None = None
+    # seconds for the whole solve (model building included); a solve that runs out answers "failed" with its
+    # state; null: no limit (very large models, batch jobs that may wait)
+    time_limit: Annotated[float, Field(gt=0)] | None = DEFAULT_TIME_LIMIT
     # test the stability of a static equilibrium (the reduced Hessian) ...
     stability: bool = True
     # ... and, when the answer is unstable, re-trace the load on the stable path (branch switching)

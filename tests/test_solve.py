@@ -351,3 +351,27 @@ def test_a_system_too_large_to_factor_is_refused_before_allocating():
             "loads": [{"joint": "J100", "Fy": 1.0}], "solver": {"segments": 400}}
     with pytest.raises(SpecError, match="solver.segments"):
         solve(spec)
+
+
+def test_reactions_count_the_moment_of_a_pin_with_a_prescribed_rotation():
+    # a revolute support whose one link has a prescribed rotation carries a moment reaction
+    spec = {"joints": [{"id": "A", "x": 0.0, "y": 0.0, "ground": "fixed", "type": "revolute"},
+                       {"id": "B", "x": 1.0, "y": 0.0}],
+            "links": [{"id": "L1", "start": "A", "end": "B", "EI": 1.0}],
+            "loads": [{"joint": "A", "rotation": 0.2}, {"joint": "B", "Fy": 0.1}]}
+    res = solve(spec)
+    tip = res.joint("B")
+    assert res.converged and res.reactions[0].M == pytest.approx(-tip.x * 0.1, abs=1e-12)
+
+
+def test_a_section_whose_rigidity_overflows_is_a_field_error():
+    spec = cantilever()
+    spec["links"][0].pop("EI")
+    spec["links"][0]["section"] = {"E": 2e11, "b": 0.01, "h": 1e300}
+    with pytest.raises(SpecError, match=r"links\[0\]\.section"):
+        solve(spec)
+
+
+def test_solves_have_a_default_time_limit():
+    assert load_spec(cantilever()).solver.time_limit == 10.0
+    assert load_spec({**cantilever(), "solver": {"time_limit": None}}).solver.time_limit is None
