@@ -295,6 +295,8 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
         if beta == 0.0:
             b = 1.0
             while b >= min_damping:
+                if b < 1.0 and t_end < np.inf and _now() > t_end:  # (an evaluation of a large model takes long)
+                    return y, TIME_LIMIT, it, res, False, J, y1_start, y1
                 Gn, Jn, okn, y1n = evaluate(y + b * dy, jm, flow, asm, load_base, load_dir, border)
                 if okn and _merit(Gn) <= f0 + ARMIJO * b * slope:
                     beta = b

@@ -69,7 +69,10 @@ CONTINUATION_TOL = 1e-6   # accuracy of intermediate load steps (only lam = 1 ne
 MODEL_CACHE = 32           # models kept for specs that differ only in load values
 MIN_STEPS = 2
 MAX_REFINEMENTS = 5
-MAX_TOTAL_STEPS = 500_000  # RK steps of one flow evaluation over all links (segments x steps), at most
+DENSE_METHOD_MAX = 500  # unknowns at most for the methods with dense corrections (gsm, bounded-gn)
+WRAP_UP = 0.4  # s of a time limit kept for what follows the iterations (at most a tenth of it)
+MAX_TOTAL_STEPS = 200_000  # RK steps of one flow evaluation over all links (segments x steps), at most (one
+#                            evaluation then takes well under a second, so the time limit holds within ~1 s)
 SHEAR_SWITCH = 0.5        # auto: axial strain / shear on where their estimated deflection > SHEAR_SWITCH * tol
 MAX_VERIFIED_STEPS = MAX_STEPS // 2  # error-controlled grids stay below the cap so that step doubling doubles
 
@@ -228,9 +231,18 @@ class _Runner:
         self.load_steps = 0
         self.max_iter = model.spec.solver.max_iterations
 
+    def _check_size(self, prob: Problem) -> None:
+        """Least-squares and bounded corrections work on the dense Jacobian (O(n^3) per iteration): refuse
+        systems larger than :data:`DENSE_METHOD_MAX` for them."""
+        if self.method.correction != "newton" and prob.n > DENSE_METHOD_MAX:
+            raise SpecError([("solver.method", f"method {self.method.name!r} solves a dense least-squares problem "
+                              f"every iteration; this system has {prob.n} unknowns (at most {DENSE_METHOD_MAX}): "
+                              "use \"gmsm\" (banded Newton), or fewer segments")])
+
     def newton(self, prob: Problem, z0: np.ndarray, lam: float, max_iter: int,
                bounds: tuple[np.ndarray, np.ndarray] | None = None, res_tol: float | None = None,
                min_damping: float = MIN_DAMPING) -> IterationResult:
+        self._check_size(prob)
         if bounds is None and self.method.correction == "bounded":
             bounds = _bounds(prob, prob.initial_guess())
         r = iterate(self.method, prob.system(lam, base=self.load_unit), z0, res_tol or _residual_tol(self.tol),
@@ -274,6 +286,7 @@ class _Runner:
         was not run or failed).
 
         The start is :meth:`zero_state`."""
+        self._check_size(prob)
         z, t = self.zero_state(prob)
         rhs = self._load_rhs(prob)
         y1 = prob.end_states(z)
@@ -487,7 +500,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     notes: list[str] = []  # of stable path-following
     method = METHODS[method_name or opts.method]()
     limit = opts.time_limit
-    run = _Runner(model, method, tol, t0 + limit if limit else math.inf, loads)
+    # the iterations stop a little before the limit, leaving the wrap-up (result, fields) inside it
+    run = _Runner(model, method, tol, t0 + limit - min(WRAP_UP, 0.1 * limit) if limit else math.inf, loads)
     reasons = [ln.reason for ln in model.links]
     cont_tol = tol
     first_check: _Doubling | None = None  # the continuation's own step-doubling check

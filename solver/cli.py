@@ -193,7 +193,7 @@ def _parser() -> argparse.ArgumentParser:
     sv.add_argument("--log-level", default="warning")
     sv.set_defaults(fn=_cmd_serve)
     b = sub.add_parser("bench", help="speed benchmarks against scipy's solve_bvp")
-    b.add_argument("suite", nargs="?", default="core", choices=["core", "server", "study", "scaling"],
+    b.add_argument("suite", nargs="?", default="core", choices=["core", "server", "study", "scaling", "fuzz"],
                    help="core: solver against solve_bvp; server: live drag round trip and page load; "
                         "study: speed-accuracy charts and stability map into docs/ (--repeats < 10: quick); "
                         "scaling: time against links, cmech and OpenSees at 1e-6, into docs/scaling.md "

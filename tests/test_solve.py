@@ -300,8 +300,8 @@ def test_discretization_beyond_the_step_budget_is_a_spec_error_and_samples_are_b
     spec["solver"].update(segments=400, steps=4000)
     with pytest.raises(SpecError, match="solver.steps"):
         solve(spec)
-    spec["solver"].update(segments=100, steps=4000)  # 400000 steps: allowed, but the answer is thinned
-    assert 100 * 4000 <= MAX_TOTAL_STEPS
+    spec["solver"].update(segments=50, steps=4000)  # 200000 steps: allowed, but the answer is thinned
+    assert 50 * 4000 <= MAX_TOTAL_STEPS
     r = solve(spec)
     assert r.converged and len(r.links[0].samples.u) == MAX_SAMPLES
     assert r.links[0].samples.u[0] == 0.0 and r.links[0].samples.u[-1] == pytest.approx(1.0)
