@@ -18,20 +18,27 @@ coefficients of the link's start, end and force quantities)::
     match [   -A_0        I         0        -P_0          0 ]
     match [     0       -A_1        I        -P_1          0 ]
 
+(With line loads a segment's force also depends on the link's load factor ``q``
+and, under a follower pressure, on the link's start position: ``P_j`` then has
+those columns too, see :func:`_all_flows`.)
+
 GCM rows couple links only through joints, so ``J`` is sparse with dense
-4x4 blocks.  The compiled Newton iteration (:mod:`solver._newton`), the
-continuation's tangents and the step-doubling check factor it densely (LAPACK
-via numba) below :data:`BANDED_MIN` unknowns, and above it, when a reverse
-Cuthill-McKee ordering of its pattern (computed once per problem) makes it
-narrow, by a compiled banded LU with partial pivoting (:func:`solve_system`):
-O(n b^2) for a band b, linear in the links of a chain or a ladder.
-:func:`solve_linear` (Python-side tangents, arc-length predictors) switches to
-sparse LU above :data:`DENSE_LIMIT`.
+4x4 blocks.  Below :data:`BANDED_MIN` unknowns the compiled Newton iteration
+(:mod:`solver._newton`), the continuation's tangents and the step-doubling check
+factor it densely (LAPACK via numba).  Above it, when a structural matching and
+a reverse Cuthill-McKee ordering of its pattern (once per model and segment
+layout) make it narrow, the compiled iterations assemble ``J`` straight into
+band storage, n x (2 kl + ku + 1), and factor it there by a banded LU with
+partial pivoting (:func:`solve_system`): O(n b^2) time and O(n b) memory for a
+band b, linear in the links of a chain or a ladder.  Python-side callers get a
+dense ``J`` (:meth:`Problem.dense_jacobian`, refused above
+:data:`DENSE_MAX_UNKNOWNS`) or solve through :meth:`Problem.solve_jacobian`.
 
 Compiled evaluation (numba; argument tuples built once per problem)::
 
-    _all_flows(z, ...)      segment end states y1 (K, 4) and sensitivities S (K, 4, 6)
-    _assemble(z, y1, S, ..) residual G (n,) and Jacobian J (n, n) from J0 + the blocks above
+    _all_flows(z, ...)      segment end states y1 (K, 4) and sensitivities S (K, 4, N_COLS)
+    _assemble(z, y1, S, ..) residual G (n,) and Jacobian J: dense (n, n) or band storage, from the
+                            constant part + the blocks above + the line load and follower terms
     step_doubling(...)      one-Newton-step Richardson estimate against twice the steps
 """
 
