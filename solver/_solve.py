@@ -325,53 +325,60 @@ def _on_stable_path(run: _Runner, prob: Problem) -> tuple[IterationResult | None
     return answer, path.notes
 
 
+DENSE_SVD_MAX = 1500   # unknowns at most for the dense SVD that names a singular Jacobian's null vector
+SINGULAR_RATIO = 1e-10  # sigma_min / sigma_max of the Jacobian below this: singular
+
+
+def _null_vector(model: Model, prob: Problem, J: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The singular values of ``J`` and ``|v|`` over the thesis-level unknowns of its smallest one's right
+    singular vector (None for systems too large for a dense SVD, or when it fails)."""
+    if J.shape[0] > DENSE_SVD_MAX:
+        return None
+    try:
+        _, sv, vt = np.linalg.svd(prob.dense_jacobian(J))
+    except np.linalg.LinAlgError:
+        return None
+    return sv, np.abs(vt[-1][: model.n_unknowns])
+
+
+def _null_names(model: Model, v: np.ndarray) -> list[str]:
+    """The (at most 3) unknowns that carry most of the null vector ``v``, each with its link or joint."""
+    labels = model.unknown_labels()
+    nl = len(model.links)
+    top = [int(i) for i in np.argsort(v)[::-1][:3] if v[i] > 0.2 * v.max()]
+    return [f"{labels[i]} ({model.links[i // 6].id if i < 6 * nl else model.extras[i - 6 * nl].joint})"
+            for i in top]
+
+
 def _free_motion(model: Model, prob: Problem, J: np.ndarray) -> str:
     """Name the unknowns of the Jacobian's (near) null vector: what can move freely ("" for systems too large
     for a dense SVD)."""
-    if J.shape[0] > 1500:
+    null = _null_vector(model, prob, J)
+    if null is None:
         return ""
-    try:
-        _, s, vt = np.linalg.svd(prob.dense_jacobian(J))
-    except np.linalg.LinAlgError:
-        return ""
-    v = np.abs(vt[-1][: model.n_unknowns])
-    labels = model.unknown_labels()
-    top = [int(i) for i in np.argsort(v)[::-1][:3] if v[i] > 0.2 * v.max()]
-    names = []
-    for i in top:
-        owner = model.links[i // 6].id if i < 6 * len(model.links) else model.extras[i - 6 * len(model.links)].joint
-        names.append(f"{labels[i]} ({owner})")
-    return f"; the free motion involves {', '.join(names)} (smallest singular value {s[-1]:.1e})"
-
-
-SINGULAR_RATIO = 1e-10  # sigma_min / sigma_max of the Jacobian below this: singular
+    sv, v = null
+    return f"; the free motion involves {', '.join(_null_names(model, v))} (smallest singular value {sv[-1]:.1e})"
 
 
 def _singular_reason(model: Model, prob: Problem, J: np.ndarray) -> str:
     """Why a converged state's Jacobian is singular, when it is: forces the inextensible model cannot
     determine (statically indeterminate), or a free motion (a mechanism); "" when it is regular or too
     large to check densely."""
-    if J.shape[0] > 1500:
+    null = _null_vector(model, prob, J)
+    if null is None or not null[0][-1] <= SINGULAR_RATIO * max(float(null[0][0]), 1.0):
         return ""
-    try:
-        _, sv, vt = np.linalg.svd(prob.dense_jacobian(J))
-    except np.linalg.LinAlgError:
-        return ""
-    if not sv[-1] <= SINGULAR_RATIO * max(float(sv[0]), 1.0):
-        return ""
-    v = np.abs(vt[-1][: model.n_unknowns])
+    v = null[1]
     nl = len(model.links)
     force = np.zeros(model.n_unknowns, dtype=bool)
     force[[6 * i + k for i in range(nl) for k in (4, 5)]] = True
     force[6 * nl:] = True  # reactions and load factors
     share = float(np.sum(v[force] ** 2) / max(float(np.sum(v**2)), 1e-300))
-    labels = model.unknown_labels()
-    top = [labels[i] for i in np.argsort(v)[::-1][:3] if v[i] > 0.2 * v.max()]
+    names = ", ".join(_null_names(model, v))
     if share > 0.9:
-        return (f"statically indeterminate: the forces {', '.join(top)} are not determined by inextensible links "
+        return (f"statically indeterminate: the forces {names} are not determined by inextensible links "
                 "(a straight link between two supports carries any axial force); give the links EA with "
                 "solver.model \"extensible\", or release a support")
-    return f"the mechanism can move freely: the free motion involves {', '.join(top)}; add a support or a clamp"
+    return f"the mechanism can move freely: the free motion involves {names}; add a support or a clamp"
 
 
 def corrector_gap(prob: Problem, z_prev: np.ndarray, z_pred: np.ndarray, z_new: np.ndarray) -> tuple[float, float]:
