@@ -907,8 +907,9 @@ def evaluate(spec: dict) -> dict:
     """
     import warnings
 
-    from solver import SpecError, solve
+    from solver import SpecError, solve, warm_up
 
+    warm_up()  # (compiling or loading the kernels is outside every time limit: solve() starts its clock after it)
     t0 = time.perf_counter()
     try:
         with warnings.catch_warnings():

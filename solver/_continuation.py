@@ -16,6 +16,11 @@ step control, and the branch guard.  Per load step::
 The start is a converged state at ``lam = 0`` and its tangent (the driver
 provides them: the undeformed state with cached factors, or a Newton solve).
 At ``lam = 1`` the same call can run the step-doubling error estimate.
+
+Under a time limit each stage starts only if it fits: a load step needs ``TIME_AHEAD``
+evaluations' time (the longest evaluation seen so far, measured per corrector call), the
+step-doubling check ``DOUBLING_AHEAD``; otherwise the call returns with ``TIME_LIMIT``
+(or, at ``lam = 1``, without the estimate).
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._newton import CONVERGED, ROUNDING, TIME_LIMIT, run_iteration
+from ._newton import CONVERGED, ROUNDING, TIME_AHEAD, TIME_LIMIT, _now, run_iteration
 from ._shooting import _all_flows, grown_ok, maxabs, maxabs_masked, solve_system, step_doubling
 
 __all__ = ["run_continuation", "gap", "angle_jump", "DIRECT_RATE", "CONT_MAX_ITER", "CONT_MIN_DAMPING",
@@ -41,6 +46,7 @@ PRED_TURN_MAX = 1.0       # rad; largest turning of any angle the tangent predic
 FAST_STEP_ITERS = 5       # grow the step after load steps this quick
 INTERMEDIATE_RESIDUAL = 1e-8  # residual of load steps before lam = 1 (at most; tol's if smaller)
 TANGENT_EPS = 1e-6        # finite-difference step along the tangent (relative to 1 + max|t|)
+DOUBLING_AHEAD = 4.0      # evaluations' time the step-doubling check needs (the doubled flows, a Newton step)
 
 REACHED, GAVE_UP, STALLED = 0, 1, 2  # outcome codes of run_continuation (besides the corrector's status)
 
@@ -142,6 +148,8 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
     its_max = min(CONT_MAX_ITER, max_iter) if allow else max_iter
     outcome = -1
     mid_tol = max(INTERMEDIATE_RESIDUAL, res_tol)
+    timed = t_end < np.inf
+    cost = 0.0  # s per evaluation (the longest corrector call per its evaluations so far)
     while lam < 1.0:
         attempts += 1
         if attempts > MAX_CONT_ATTEMPTS:
@@ -156,10 +164,17 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
                 dlam = max(MIN_DLAM, PRED_TURN_MAX / rate)
         target = min(1.0, lam + dlam)
         zp = z + (target - lam) * t if have_t else z.copy()
+        if timed:
+            t_call = _now()
+            if t_call + TIME_AHEAD * cost > t_end:
+                last_status = TIME_LIMIT
+                break
         yn, status, its, res, full, Jn, y1p, y1n = run_iteration(
             zp, kind, search, mask, res_tol if target >= 1.0 else mid_tol, its_max, lb, ub,
             CONT_MIN_DAMPING if allow else min_damping, t_end, flow, asm, target * load_unit, load_unit[:0],
             (False, z[:0], z[:0], 0.0))
+        if timed:
+            cost = max(cost, (_now() - t_call) / (its + 1))
         iterations += its
         ok = status == CONVERGED or status == ROUNDING
         jump = limit = 0.0
@@ -187,7 +202,7 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
     nl = asm[5].shape[0]
     doubling = (np.inf, z.copy(), np.inf, np.zeros((nl, 10)), np.zeros((nl, 10)), z.copy())
     if lam >= 1.0:
-        if double and J.shape[0] > 0:
+        if double and J.shape[0] > 0 and not (timed and _now() + DOUBLING_AHEAD * cost > t_end):
             doubling = step_doubling(z, y1, J, load_unit, flow, asm, flow_fine, asm_fine)
         return (z, y1, J, REACHED, last_status, its_max, lam, load_steps, iterations, last_its, last_res,
                 last_full, doubling)

@@ -50,6 +50,10 @@ QUAD_BETAS = (0.25, 0.5, 1.0)  # GSM's three trial steps (thesis 2.2.1)
 STAGNATION = 1e-14       # relative step size treated as converged at rounding
 ROUNDING_FACTOR = 1e3    # a stagnated iterate within this factor of tol counts as converged
 BVLS_MAX_ITER = 200      # active-set changes allowed in one bounded least-squares solve
+# evaluations' time (of the first one with its Jacobian) that must fit before the time limit for another
+# iteration: a correction and the full step (Armijo), or a correction, four trial steps and the chosen one
+TIME_AHEAD = 2.0
+TIME_AHEAD_QUAD = 6.0
 
 CORRECTIONS = {"newton": 0, "gauss-newton": 1, "bounded": 2}
 SEARCHES = {"armijo": 0, "quadratic": 1}
@@ -243,16 +247,24 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
     y = y0.copy()
     full = True
     jm = JAC_BAND if kind == 0 else JAC_DENSE  # (least squares and BVLS work on the dense J)
+    timed = t_end < np.inf
+    t_start = _now() if timed else 0.0
     G, J, ok, y1 = evaluate(y, jm, flow, asm, load_base, load_dir, border)
     y1_start = y1
     if not ok:
         return y, OVERFLOW, 0, np.inf, False, J, y1_start, y1
+    cost = -1.0  # s per evaluation with its Jacobian (the first one's); the clock checks look that far ahead
     for it in range(1, max_iter + 1):
         res = maxabs(G)
         if res <= tol:
             return y, CONVERGED, it - 1, res, full, J, y1_start, y1
-        if t_end < np.inf and _now() > t_end:
-            return y, TIME_LIMIT, it - 1, res, False, J, y1_start, y1
+        if timed:
+            now = _now()
+            if cost < 0.0:
+                cost = now - t_start
+            # a correction (a factorization, at most an evaluation's cost) and the evaluations that follow it
+            if now + (TIME_AHEAD_QUAD if search == 1 else TIME_AHEAD) * cost > t_end:
+                return y, TIME_LIMIT, it - 1, res, False, J, y1_start, y1
         dy, usable = _correction(kind, J, G, y, lb, ub, asm[16])
         if not usable:
             return y, SINGULAR, it - 1, res, False, J, y1_start, y1
@@ -295,7 +307,7 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
         if beta == 0.0:
             b = 1.0
             while b >= min_damping:
-                if b < 1.0 and t_end < np.inf and _now() > t_end:  # (an evaluation of a large model takes long)
+                if b < 1.0 and timed and _now() + cost > t_end:  # (an evaluation of a large model takes long)
                     return y, TIME_LIMIT, it, res, False, J, y1_start, y1
                 Gn, Jn, okn, y1n = evaluate(y + b * dy, jm, flow, asm, load_base, load_dir, border)
                 if okn and _merit(Gn) <= f0 + ARMIJO * b * slope:

@@ -33,6 +33,7 @@ from pydantic import TypeAdapter, ValidationError
 from ._branch import follow_stable_path
 from ._continuation import (
     DIRECT_RATE,
+    DOUBLING_AHEAD,
     GAVE_UP,
     MAX_CONT_ATTEMPTS,
     REACHED,
@@ -71,6 +72,7 @@ MIN_STEPS = 2
 MAX_REFINEMENTS = 5
 DENSE_METHOD_MAX = 500  # unknowns at most for the methods with dense corrections (gsm, bounded-gn)
 WRAP_UP = 0.4  # s of a time limit kept for what follows the iterations (at most a tenth of it)
+STAGE_AHEAD = 3.0  # evaluations' time a stage after the continuation (refinement, estimate, stability) needs
 MAX_TOTAL_STEPS = 200_000  # RK steps of one flow evaluation over all links (segments x steps), at most (one
 #                            evaluation then takes well under a second, so the time limit holds within ~1 s)
 SHEAR_SWITCH = 0.5        # auto: axial strain / shear on where their estimated deflection > SHEAR_SWITCH * tol
@@ -230,6 +232,19 @@ class _Runner:
         self.iterations = 0
         self.load_steps = 0
         self.max_iter = model.spec.solver.max_iterations
+        self.eval_cost = 0.0  # s per evaluation of the largest problem so far (measured on the compiled calls)
+
+    def _timed(self, prob: Problem, started: float, evaluations: int) -> None:
+        """Record the time per evaluation of a compiled call that did ``evaluations`` of ``prob``."""
+        self.eval_cost = max(self.eval_cost, (time.perf_counter() - started) / max(evaluations, 1))
+
+    def in_time(self, r: IterationResult, what: str, evaluations: float = STAGE_AHEAD) -> IterationResult:
+        """``r``, or where a converged ``r``'s next stage (``what``, about ``evaluations`` evaluations of
+        :attr:`eval_cost` each) does not fit before the time limit, a failed copy that says so."""
+        if not r.converged or time.perf_counter() + evaluations * self.eval_cost <= self.t_end:
+            return r
+        return IterationResult(r.z, False, r.iterations, r.residual, f"time limit reached before {what} (the "
+                               f"equations were met to residual {r.residual:.1e})", False, r.jac, r.ends)
 
     def _check_size(self, prob: Problem) -> None:
         """Least-squares and bounded corrections work on the dense Jacobian (O(n^3) per iteration): refuse
@@ -245,8 +260,10 @@ class _Runner:
         self._check_size(prob)
         if bounds is None and self.method.correction == "bounded":
             bounds = _bounds(prob, prob.initial_guess())
+        t = time.perf_counter()
         r = iterate(self.method, prob.system(lam, base=self.load_unit), z0, res_tol or _residual_tol(self.tol),
                     max_iter, bounds, self.t_end, min_damping)
+        self._timed(prob, t, r.iterations + 1)
         self.iterations += r.iterations
         if r.ends is not None:  # the branch checks look at these end states again
             prob.remember(z0, r.ends[0])
@@ -297,11 +314,13 @@ class _Runner:
         dlam = 1.0 if rho_max <= DIRECT_RATE else (DIRECT_RATE / rho_max) ** 2
         res_tol = _residual_tol(self.tol)
         fine = prob.doubled() if estimate else None
+        started = time.perf_counter()
         (zr, y1r, J, outcome, status, its_max, lam, steps, iterations, last_its, res, full, dbl) = run_continuation(
             z, y1, z if t is None else t, t is not None, bool(allow), dlam, CORRECTIONS[self.method.correction],
             SEARCHES[self.method.line_search], prob.angle_mask, res_tol, int(self.max_iter), lb, ub, MIN_DAMPING,
             float(self.t_end), prob._flow_args, prob._asm_args, self.load_unit, rhs, prob.n > DENSE_LIMIT,
             fine is not None, (fine or prob)._flow_args, (fine or prob)._asm_args)
+        self._timed(prob, started, int(iterations) + int(steps) + 1)
         self.iterations += int(iterations)
         self.load_steps += int(steps)
         prob.remember(zr, y1r)
@@ -533,6 +552,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
         # the estimate runs in the same call unless a later step changes the discretization
         fused = opts.steps is None and tol >= cont_tol and not auto_shear
         r, first_check = run.continuation(prob, rho_max, opts.continuation, estimate=fused)
+        if check_stability:
+            r = run.in_time(r, "the stability check")
         if r.converged and check_stability:
             stab = assess_stability(model, prob, r.z)
             if stab is not None and stab.negative_modes > 0 and opts.stable_path:
@@ -557,7 +578,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
             want = tuple(max(s, _steps_for(rho_post[i] / disc.segments[i], tol, tab.order)) if opts.steps is None
                          else s for i, s in enumerate(disc.steps))
             want = _within_total(model, disc.with_steps(want)).steps
-            if want != disc.steps:
+            r = run.in_time(r, "the integration with the steps for tol") if want != disc.steps else r
+            if want != disc.steps and r.converged:
                 disc = disc.with_steps(want)
                 prob = problem_for(model, disc)
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
@@ -579,10 +601,14 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 reasons[ln.index] = (f"auto: estimated effect of {' and '.join(parts)} against tol {tol:.0e}: "
                                      f"{reissner_name(strain[ln.index])}")
             if any(any(c) for c in strain) and tuple(strain) != disc.strain:
+                r = run.in_time(r, "the solve with axial strain / shear")
+            if any(any(c) for c in strain) and tuple(strain) != disc.strain and r.converged:
                 disc = disc.with_strain(tuple(strain))
                 prob = problem_for(model, disc)
                 r = run.newton(prob, r.z, 1.0, run.max_iter)
                 stab = None  # (the elastica's test does not hold for the new model)
+                if check_stability and opts.stable_path:
+                    r = run.in_time(r, "the stability check")
                 if r.converged and check_stability and opts.stable_path:
                     stab = assess_stability(model, prob, r.z)
                     if stab is not None and stab.negative_modes > 0:
@@ -596,6 +622,11 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     z_answer = r.z
     if r.converged and opts.steps is None and warm is None:
         for attempt in range(MAX_REFINEMENTS + 1):
+            if not (attempt == 0 and first_check is not None):
+                r = run.in_time(r, "the error estimate", DOUBLING_AHEAD)
+                if not r.converged:
+                    estimate = None
+                    break
             dbl = first_check if attempt == 0 and first_check is not None else _richardson(prob, r, run.load_unit)
             first_check = None
             if dbl is None:
@@ -624,6 +655,10 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
             finer = _within_total(model, _capped(disc.refined(1.2 * (estimate / tol) ** (1.0 / disc.tableau.order))))
             if attempt == MAX_REFINEMENTS or finer.steps == disc.steps:
                 break  # out of refinements, or at the step cap: the result says that the estimate exceeds tol
+            r = run.in_time(r, "the refined integration for tol")
+            if not r.converged:
+                estimate = None
+                break
             disc = finer
             prob = problem_for(model, disc)
             r = run.newton(prob, dbl.z, 1.0, run.max_iter)
@@ -631,6 +666,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
                 estimate = None  # the estimate belonged to the coarser grid's solution
                 break
     elif r.converged and warm is None:
+        r = run.in_time(r, "the error estimate", DOUBLING_AHEAD)
+    if r.converged and warm is None and opts.steps is not None:
         # prescribed steps: no refinement, but the answer still carries its error estimate
         dbl = first_check if first_check is not None else _richardson(prob, r, run.load_unit)
         estimate = dbl.estimate if dbl is not None else _halving_estimate(model, prob, r, run.load_unit)
@@ -638,6 +675,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
         r.message += _free_motion(model, prob, r.jac)
     if E_answer is None:
         z_answer = r.z
+    if r.converged and check_stability and (stab is None or warm is not None):
+        r = run.in_time(r, "the stability check")
     if r.converged and check_stability and (stab is None or warm is not None):
         stab = assess_stability(model, prob, z_answer)
     message = r.message

@@ -99,3 +99,15 @@ def test_equilibrium_check_sees_a_missing_load():
     more["loads"].append({"joint": "B", "Fy": 1e-4 * b["force_scale"]})
     b = fuzz.balance(more, res)
     assert abs(b["fy"]) > b["allowed_f"]
+
+
+@pytest.mark.parametrize("limit", [3.0])
+def test_an_expensive_solve_stops_within_its_time_limit(limit):
+    # seed 1, case 64 (CI, session 5): a 100-link chain with 64 segments per link (25,850 unknowns, band
+    # 2291 wide) took 10.59 s against time_limit 10 s; the clock checks only looked at the time already
+    # passed, and one iteration of this model takes about a second
+    spec = copy.deepcopy(fuzz.make_case(1, 64).spec)
+    spec["solver"] = {**spec.get("solver", {}), "time_limit": limit}
+    out = fuzz.evaluate(spec)
+    assert "overrun" not in out["defects"], out
+    assert out["outcome"] == "failed" and "time limit" in out["message"], out
