@@ -10,6 +10,7 @@ from . import _jit  # noqa: F401  (numba cache keyed by the compiled sources; be
 from ._arclength import arclength_sweep
 from ._expr import ExprError, parse_formula
 from ._kernel import INTEGRATORS, Tableau
+from ._materials import MATERIAL_NOTE, MATERIALS
 from ._methods import METHODS, Method
 from ._model import Model, build_model
 from ._result import CheckResult, JointResult, LinkResult, LinkSamples, Reaction, Result, Stability
@@ -25,5 +26,5 @@ __all__ = [
     "CheckResult", "JointResult", "LinkResult", "LinkSamples", "Reaction", "Result", "Stability", "SolveState",
     "solve", "warm_up", "solve_model", "Spec", "SpecError", "load_spec", "spec_json_schema", "SWEEP_FIELDS",
     "SweepResult", "CriticalFrame", "sweep", "plan_sweep", "iter_sweep", "sweep_table", "SweepPlan", "format_table",
-    "table_dict", "StabilityInfo", "assess_stability",
+    "table_dict", "StabilityInfo", "assess_stability", "MATERIALS", "MATERIAL_NOTE",
 ]

@@ -319,14 +319,14 @@ def _link_data(spec: Spec, k: int, link: Link, units: UnitSystem, L_ref: float, 
         ei_si = link.EI * units.rigidity
     elif link.section is not None:
         sec = link.section
-        ei_si = sec.E * units.stress * sec.second_moment * units.length**4
+        ei_si = sec.modulus * units.stress * sec.second_moment * units.length**4
     if link.section is not None:
         sec = link.section
         area, g = sec.area, sec.shear_modulus
         if area is not None and g is not None:
             shear_si = sec.shear_factor * g * units.stress * area * units.length**2
         if area is not None:
-            axial_si = sec.E * units.stress * area * units.length**2
+            axial_si = sec.modulus * units.stress * area * units.length**2
     if link.EA is not None:
         axial_si = link.EA * units.force
     if link.GA is not None:

@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 
 from ._lineload import end_force_change
-from ._model import Model, reissner_name
+from ._model import LinkData, Model, reissner_name
 from ._post import FIELDS, sample_fields
 from ._result import CheckResult, FieldSource, LinkSamples, Result
 from ._shooting import FIELD_SAMPLES, Problem, sampling_problem
@@ -159,9 +159,20 @@ class LinkFields(FieldSource):
                 if sec.area is not None:
                     sig = sig + np.abs(N[sl]) / sec.area
                 stress = float(np.max(sig))
-            samples.append(LinkSamples.model_validate(extra | {k: col[sl] for k, col in cols.items()}))
+            given = extra | {k: col[sl] for k, col in cols.items()}
+            if stress is not None:
+                given["stress"] = sig.tolist()
+            samples.append(LinkSamples.model_validate(given))
             stresses.append(stress)
         return samples, max_m.tolist(), stresses
+
+
+def _strengths(ln: LinkData) -> dict[str, float]:
+    """The section's yield and fatigue strengths of a model link (given ones only)."""
+    sec = ln.spec.section if ln.spec is not None else None
+    if sec is None:
+        return {}
+    return {k: v for k in ("yield_strength", "fatigue_strength") if (v := getattr(sec, k)) is not None}
 
 
 def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, message: str, residual: float,
@@ -187,7 +198,7 @@ def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, me
             reissner_name(disc.compliance(ln.index)) if any(disc.compliance(ln.index)) else st.link_models[ln.index]),
          "reason": reasons[ln.index], "h": hv[ln.index][0], "v": hv[ln.index][1], "length": ln.geom.length / lu,
          "segments": disc.segments[ln.index], "steps": disc.steps[ln.index],
-         "undeformed": st.undeformed[ln.index], "source": (fields, ln.index)}
+         "undeformed": st.undeformed[ln.index], "source": (fields, ln.index), **_strengths(ln)}
         for ln in model.links]
     Ef = E.ravel()
     rot = Ef[st.end_angles] - st.kappa  # (2 l,) rotation of every link end

@@ -45,6 +45,7 @@ class LinkSamples(_Out):
     eta: list[float] | None = None
     x0: list[float] | None = None
     y0: list[float] | None = None
+    stress: list[float] | None = None  # |M| c / I + |N| / A (links whose section gives the fibre distance c or h)
 
 
 class FieldSource:
@@ -56,6 +57,10 @@ class FieldSource:
 
     def __deepcopy__(self, memo: dict[int, Any]) -> FieldSource:
         return self  # computes each value once and never changes it: copies may share it
+
+
+def _ratio(strength: float | None, stress: float | None) -> float | None:
+    return strength / stress if strength is not None and stress is not None and stress > 0 else None
 
 
 class LinkResult(_Out):
@@ -75,6 +80,8 @@ class LinkResult(_Out):
     segments: int
     steps: int
     undeformed: dict[str, list[float]]
+    yield_strength: float | None = None    # the section's (given or from its material), stress units
+    fatigue_strength: float | None = None  # the section's fully reversed endurance strength, stress units
     # the link fields: given (a result read back from JSON: inputs named samples, max_abs_M, max_stress),
     # or computed on first use from ``source`` = (a FieldSource, link index), which only the solver can
     # give (JSON cannot make the instance); plain excluded fields rather than private attributes, which
@@ -86,6 +93,14 @@ class LinkResult(_Out):
     max_stress_given: float | None = Field(default=None, alias="max_stress", exclude=True, repr=False)
     source: SkipJsonSchema[tuple[InstanceOf[FieldSource], int] | None] = Field(default=None, exclude=True,
                                                                                  repr=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _derived(cls, data: Any) -> Any:
+        """The safety factors of a dump are derived from its strengths and ``max_stress``: not inputs."""
+        if isinstance(data, dict) and ("safety_factor" in data or "fatigue_safety_factor" in data):
+            data = {k: v for k, v in data.items() if k not in ("safety_factor", "fatigue_safety_factor")}
+        return data
 
     @model_validator(mode="after")
     def _fields_known(self) -> LinkResult:
@@ -124,6 +139,19 @@ class LinkResult(_Out):
     def max_stress(self) -> float | None:
         """Largest ``|M| c / I + |N| / A`` over the samples (links with a section giving the fibre distance)."""
         return self._link_fields()[2]
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def safety_factor(self) -> float | None:
+        """``yield_strength / max_stress`` (None without a strength or a stress, or at zero stress)."""
+        return _ratio(self.yield_strength, self.max_stress)
+
+    @computed_field  # type: ignore[prop-decorator]
+    @property
+    def fatigue_safety_factor(self) -> float | None:
+        """``fatigue_strength / max_stress``: against fully reversed cycling between this state and its mirror
+        image (a conservative reading for a flexure cycled from the unloaded state)."""
+        return _ratio(self.fatigue_strength, self.max_stress)
 
     @computed_field  # type: ignore[prop-decorator]
     @property
@@ -275,6 +303,8 @@ class Result(_Out):
                          f"rot={j.rotation:.6g} rad")
         for ln in self.links:
             extra = f" max stress={ln.max_stress:.4g} {fu}/{lu}^2" if ln.max_stress is not None else ""
+            if ln.safety_factor is not None:
+                extra += f" safety factor={ln.safety_factor:.3g}" + (" (YIELDS)" if ln.safety_factor < 1 else "")
             lines.append(f"  link  {ln.id:>6}: {ln.model:<10} h={ln.h:.6g} v={ln.v:.6g} {fu}  "
                          f"max|M|={ln.max_abs_M:.4g} {fu}*{lu}{extra}")
         for r in self.reactions:

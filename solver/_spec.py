@@ -18,6 +18,8 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ._expr import ExprError, parse_formula
+from ._materials import MATERIALS, material_values
+from ._units import FORCE_UNITS, LENGTH_UNITS
 
 __all__ = [
     "SpecError",
@@ -175,7 +177,7 @@ class Section(_Base):
     ``G`` (or ``nu``) enable the shear (Timoshenko) model; ``kappa`` defaults to
     Kaneko's ``(5 + 5 nu) / (6 + 5 nu)`` when ``nu`` is known, else 5/6."""
 
-    E: Annotated[float, Field(gt=0)]
+    E: Annotated[float, Field(gt=0)] | None = None  # required unless a material gives it
     I: Annotated[float, Field(gt=0)] | None = None  # noqa: E741
     b: Annotated[float, Field(gt=0)] | None = None
     h: Annotated[float, Field(gt=0)] | None = None
@@ -185,19 +187,41 @@ class Section(_Base):
     kappa: Annotated[float, Field(gt=0, le=1.0)] | None = None
     c: Annotated[float, Field(gt=0)] | None = None
     rho: Annotated[float, Field(gt=0)] | None = None  # density in kg/m^3 (SI whatever the spec's units)
+    # a library material (solver/materials.json) supplies E, nu, rho and the strengths not given here
+    material: Annotated[str, Field(json_schema_extra={"enum": list(MATERIALS)})] | None = None
+    yield_strength: Annotated[float, Field(gt=0)] | None = None  # stress units: the safety factor's reference
+    fatigue_strength: Annotated[float, Field(gt=0)] | None = None  # stress units: fully reversed endurance
+
+    @field_validator("material")
+    @classmethod
+    def _known_material(cls, v: str | None) -> str | None:
+        if v is not None and v not in MATERIALS:
+            raise ValueError(f"unknown material {v!r}: use one of {', '.join(map(repr, MATERIALS))}, or give E "
+                             "(and yield_strength) yourself")
+        return v
 
     @model_validator(mode="after")
     def _complete(self) -> Section:
+        if self.E is None:
+            raise ValueError("give the modulus E, or a material from the library (GET /api/materials, "
+                             "solver.MATERIALS) that supplies it")
         if self.I is None and (self.b is None or self.h is None):
             raise ValueError("give the second moment of area I, or a rectangle b and h")
         try:
-            values = [self.E * self.second_moment, self.area or 1.0, self.E * (self.area or 1.0)]
+            values = [self.modulus * self.second_moment, self.area or 1.0, self.modulus * (self.area or 1.0)]
         except OverflowError:
             values = [math.inf]
         if not all(math.isfinite(v) and v > 0 for v in values):
             raise ValueError("the section's rigidities (E I, E A) are not finite positive numbers: check E, I, "
                              "b, h and A")
         return self
+
+    @property
+    def modulus(self) -> float:
+        """Young's modulus ``E`` (given, or from the material)."""
+        if self.E is None:
+            raise ValueError("the section has no modulus E")
+        return self.E
 
     @property
     def second_moment(self) -> float:
@@ -219,7 +243,7 @@ class Section(_Base):
         if self.G is not None:
             return self.G
         if self.nu is not None:
-            return self.E / (2.0 * (1.0 + self.nu))
+            return self.modulus / (2.0 * (1.0 + self.nu))
         return None
 
     @property
@@ -356,7 +380,7 @@ class Link(_Base):
         if self.EI is not None:
             return self.EI
         if self.section is not None:
-            return self.section.E * self.section.second_moment
+            return self.section.modulus * self.section.second_moment
         return None
 
 
@@ -444,6 +468,27 @@ class Spec(_Base):
 
     def joint_index(self) -> dict[str, int]:
         return {j.id: i for i, j in enumerate(self.joints)}
+
+    @model_validator(mode="before")
+    @classmethod
+    def _materials(cls, data: Any) -> Any:
+        """Sections naming a library material take its E, nu, rho and strengths where they give none (E and
+        the strengths converted to the spec's stress unit)."""
+        if not isinstance(data, dict) or not isinstance(data.get("links"), list):
+            return data
+        raw = data.get("units")
+        units: dict[str, Any] = raw if isinstance(raw, dict) else {}
+        lu, fu = units.get("length", "m"), units.get("force", "N")
+        length = LENGTH_UNITS.get(lu, 1.0) if isinstance(lu, str) else 1.0  # (a bad unit: its own error follows)
+        force = FORCE_UNITS.get(fu, 1.0) if isinstance(fu, str) else 1.0
+        links = list(data["links"])
+        for i, ln in enumerate(links):
+            sec = ln.get("section") if isinstance(ln, dict) else None
+            name = sec.get("material") if isinstance(sec, dict) else None
+            if isinstance(sec, dict) and isinstance(name, str) and name in MATERIALS:
+                given = {k: v for k, v in sec.items() if v is not None}
+                links[i] = {**ln, "section": {**material_values(name, force / length**2), **given}}
+        return {**data, "links": links}
 
 
 _TAGS = {"straight", "arc", "fourier", "poly", "expr", "points", "constant"}

@@ -92,7 +92,8 @@ def test_the_response_schema_lists_the_link_fields():
 def test_serialized_links_carry_the_fields_and_no_solver_internals():
     link = solve(SCENES[1]).model_dump()["links"][0]
     assert set(link) == {"id", "model", "reason", "h", "v", "length", "segments", "steps", "undeformed", "max_abs_M",
-                         "max_stress", "samples"}
+                         "max_stress", "samples", "yield_strength", "fatigue_strength", "safety_factor",
+                         "fatigue_safety_factor"}
     for mode in ("validation", "serialization"):
         props = Result.model_json_schema(mode=mode)["$defs"]["LinkResult"]["properties"]
         assert not {"source", "samples_given", "max_abs_M_given", "max_stress_given"} & set(props)
