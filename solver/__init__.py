@@ -14,17 +14,17 @@ from ._materials import MATERIAL_NOTE, MATERIALS
 from ._methods import METHODS, Method
 from ._model import Model, build_model
 from ._result import CheckResult, JointResult, LinkResult, LinkSamples, Reaction, Result, Stability
-from ._solve import SolveState, solve, solve_model, warm_up
+from ._solve import WARM_UP_STAGES, SolveState, kernels_compiled, solve, solve_model, warm_up
 from ._spec import Spec, SpecError, load_spec, spec_json_schema
 from ._stability import StabilityInfo, assess_stability
 from ._sweep import SWEEP_FIELDS, CriticalFrame, SweepPlan, SweepResult, iter_sweep, plan_sweep, sweep, sweep_table
 from ._tables import format_table, table_dict
 
 __all__ = [
-    "arclength_sweep",
-    "ExprError", "parse_formula", "INTEGRATORS", "Tableau", "METHODS", "Method", "Model", "build_model",
-    "CheckResult", "JointResult", "LinkResult", "LinkSamples", "Reaction", "Result", "Stability", "SolveState",
-    "solve", "warm_up", "solve_model", "Spec", "SpecError", "load_spec", "spec_json_schema", "SWEEP_FIELDS",
-    "SweepResult", "CriticalFrame", "sweep", "plan_sweep", "iter_sweep", "sweep_table", "SweepPlan", "format_table",
-    "table_dict", "StabilityInfo", "assess_stability", "MATERIALS", "MATERIAL_NOTE",
+    "arclength_sweep", "ExprError", "parse_formula", "INTEGRATORS", "Tableau", "METHODS", "Method", "Model",
+    "build_model", "CheckResult", "JointResult", "LinkResult", "LinkSamples", "Reaction", "Result", "Stability",
+    "SolveState", "solve", "warm_up", "kernels_compiled", "WARM_UP_STAGES", "solve_model", "Spec", "SpecError",
+    "load_spec", "spec_json_schema", "SWEEP_FIELDS", "SweepResult", "CriticalFrame", "sweep", "plan_sweep",
+    "iter_sweep", "sweep_table", "SweepPlan", "format_table", "table_dict", "StabilityInfo", "assess_stability",
+    "MATERIALS", "MATERIAL_NOTE",
 ]

@@ -18,11 +18,31 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["COMPILED_MODULES", "configure_cache"]
+__all__ = ["COMPILED_MODULES", "configure_cache", "compiled_marker"]
 
 STALE_AGE = 3600.0  # s: cache directories of older sources are removed after this long unused
 
 COMPILED_MODULES = ("_kernel.py", "_series.py", "_shooting.py", "_newton.py", "_continuation.py", "_post.py")
+
+
+def _source_tag() -> str:
+    """``numba-`` and a digest of the compiled modules' sources."""
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha1()
+    for name in COMPILED_MODULES:
+        path = here / name
+        if path.exists():
+            digest.update(path.read_bytes())
+    return f"numba-{digest.hexdigest()[:12]}"
+
+
+def compiled_marker() -> Path | None:
+    """The file that says that every kernel of these sources is in numba's cache (written by
+    :func:`solver.warm_up` after compiling them; None without a cache directory)."""
+    base = getattr(numba.config, "CACHE_DIR", "") or os.environ.get("NUMBA_CACHE_DIR", "")
+    if not base:
+        return None
+    return Path(base) / f".cmech-compiled-{_source_tag()}"
 
 
 def configure_cache() -> str | None:
@@ -30,12 +50,7 @@ def configure_cache() -> str | None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
     here = Path(__file__).resolve().parent
-    digest = hashlib.sha1()
-    for name in COMPILED_MODULES:
-        path = here / name
-        if path.exists():
-            digest.update(path.read_bytes())
-    tag = f"numba-{digest.hexdigest()[:12]}"
+    tag = _source_tag()
     for base in (here / "__pycache__", Path.home() / ".cache" / "cmech"):
         target = base / tag
         try:

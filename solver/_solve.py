@@ -18,13 +18,13 @@ Flow of one :func:`solve`::
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import pickle
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -42,6 +42,7 @@ from ._continuation import (
     gap,
     run_continuation,
 )
+from ._jit import compiled_marker
 from ._kernel import INTEGRATORS
 from ._methods import METHODS, MIN_DAMPING, IterationResult, Method, iterate, unbounded
 from ._model import Model, build_model, check_load_values, reissner_name, reissner_strain
@@ -61,7 +62,7 @@ from ._spec import Load, Spec, SpecError, load_spec
 from ._stability import StabilityInfo, assess_stability
 from ._threads import small_system_threads
 
-__all__ = ["solve", "solve_model", "SolveState", "warm_up"]
+__all__ = ["solve", "solve_model", "SolveState", "warm_up", "kernels_compiled", "WARM_UP_STAGES"]
 
 SEGMENT_RATE = 2.5        # largest growth exponent rho per shooting segment
 MAX_SEGMENTS = 64
@@ -490,28 +491,76 @@ _WARM_UP_SPEC = {"joints": [{"id": "A", "x": 0, "y": 0, "ground": "fixed"}, {"id
                  "links": [{"id": "L", "start": "A", "end": "B", "EI": 1}], "loads": [{"joint": "B", "Fy": 0.5}]}
 
 
-@functools.cache
-def warm_up() -> None:
-    """Compile the numba kernels now (from numba's on-disk cache after the first run).
+WARM_UP_STAGES = ("the load continuation and its error estimate", "the link fields",
+                  "the Newton iteration of warm starts", "the separate step-doubling check")
+_warm_lock = threading.Lock()
+_warm_done = False
 
-    Every solve calls this before its clock starts, so that a ``time_limit``
-    never counts compilation; servers call it at start-up.  It reaches every
-    compiled function that Python calls: the continuation with its estimate,
-    the link fields, a warm start's Newton iteration and a separate step-doubling
-    check (``tests/test_solve.py`` checks that each has compiled)."""
-    model = build_model(load_spec(_WARM_UP_SPEC))
-    first = _solve_model(model).compute_link_fields()
-    _solve_model(model, warm=first._state)  # the Newton iteration called from Python
-    run = _Runner(model, METHODS["gmsm"](), 1e-8, math.inf, None)
-    prob = problem_for(model, first._state.disc)
-    r = run.newton(prob, first._state.z, 1.0, 5)
-    _richardson(prob, r, run.load_unit)  # the step-doubling check outside the continuation
+
+def kernels_compiled() -> bool:
+    """Whether numba's on-disk cache holds every kernel of these sources (a solve then only loads them)."""
+    marker = compiled_marker()
+    return _warm_done or (marker is not None and marker.exists())
+
+
+def warm_up(progress: Callable[[int, int, str], None] | None = None, *, load: bool = True) -> None:
+    """Compile the numba kernels now, or load them from numba's on-disk cache.
+
+    Every solve calls this (with ``load=False``) before its clock starts, so that a
+    ``time_limit`` never counts compilation; servers call it at start-up to have every
+    kernel loaded before the first request.  It reaches every compiled function that
+    Python calls: the continuation with its estimate, the link fields, a warm start's
+    Newton iteration and a separate step-doubling check (``tests/test_solve.py`` checks
+    that each has compiled).
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Called as ``progress(done, total, what)`` before each of the :data:`WARM_UP_STAGES`
+        and once at the end (``done == total``).
+    load : bool, optional
+        False: return at once when the cache already holds every kernel (a first call
+        then loads each kernel it needs, at a few ms per kernel, inside its clock), so that a
+        one-shot ``cmech solve`` loads only what it uses.
+    """
+    global _warm_done
+    if _warm_done or (not load and kernels_compiled()):
+        return
+    with _warm_lock:
+        if _warm_done:
+            return
+        total = len(WARM_UP_STAGES)
+
+        def stage(k: int) -> None:
+            if progress is not None:
+                progress(k, total, WARM_UP_STAGES[k] if k < total else "done")
+
+        stage(0)
+        model = build_model(load_spec(_WARM_UP_SPEC))
+        first = _solve_model(model)
+        stage(1)
+        first.compute_link_fields()
+        stage(2)
+        _solve_model(model, warm=first._state)  # the Newton iteration called from Python
+        run = _Runner(model, METHODS["gmsm"](), 1e-8, math.inf, None)
+        prob = problem_for(model, first._state.disc)
+        r = run.newton(prob, first._state.z, 1.0, 5)
+        stage(3)
+        _richardson(prob, r, run.load_unit)  # the step-doubling check outside the continuation
+        stage(total)
+        _warm_done = True
+        marker = compiled_marker()
+        if marker is not None:
+            try:
+                marker.touch()
+            except OSError:
+                pass  # (a read-only cache: every process checks again, and loads everything)
 
 
 def solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndarray | None = None,
                 method_name: str | None = None, tol: float | None = None) -> Result:
     """Solve a built model (see :func:`solve`); ``loads`` overrides the load values (scaled)."""
-    warm_up()
+    warm_up(load=False)
     with small_system_threads(model.n_unknowns):
         return _solve_model(model, warm=warm, loads=loads, method_name=method_name, tol=tol)
 
@@ -788,7 +837,7 @@ def solve(spec: Spec | dict | str, *, warm: SolveState | None = None) -> Result:
     SpecError
         Invalid spec, or an under-/over-constrained mechanism.
     """
-    warm_up()
+    warm_up(load=False)
     t0 = time.perf_counter()
     model, loads = cached_model(spec)
     with small_system_threads(model.n_unknowns):

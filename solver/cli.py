@@ -9,13 +9,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 from tqdm import tqdm
 
 from ._arclength import arclength_sweep
 from ._model import build_model
-from ._solve import solve
+from ._solve import WARM_UP_STAGES, kernels_compiled, solve, warm_up
 from ._spec import SpecError, load_spec, spec_json_schema
 from ._sweep import SWEEP_FIELDS, sweep
 from ._tables import format_table, table_dict
@@ -209,9 +210,34 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "sweep" and args.load is None and args.joint is None:
         args.load = 0
     try:
+        if args.command in _SOLVING and not kernels_compiled():
+            compile_kernels(quiet=getattr(args, "quiet", False))
         return int(args.fn(args))
     except KeyboardInterrupt:
         return 130
+
+
+_SOLVING = ("solve", "sweep")  # commands that run the compiled kernels
+
+
+def compile_kernels(quiet: bool = False) -> None:
+    """Compile the solver's kernels with a progress bar on stderr (the first run after an install or an update
+    of the solver's sources; numba keeps them on disk, so later runs only load them)."""
+    if not quiet:
+        print("cmech: compiling the solver kernels (first run of this version: about a minute; later runs load "
+              "them from numba's cache)", file=sys.stderr, flush=True)
+    bar = tqdm(total=len(WARM_UP_STAGES), unit="stage", file=sys.stderr, disable=quiet, leave=False)
+    t0 = time.perf_counter()
+
+    def progress(done: int, total: int, what: str) -> None:
+        bar.n = done
+        bar.set_description_str(what)
+        bar.refresh()
+
+    warm_up(progress)
+    bar.close()
+    if not quiet:
+        print(f"cmech: kernels compiled in {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":

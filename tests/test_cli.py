@@ -69,3 +69,28 @@ def test_tables_and_schema(tmp_path, capsys):
 def test_console_script_runs():
     proc = subprocess.run([sys.executable, "-m", "solver.cli", "schema"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and '"title": "Spec"' in proc.stdout
+
+
+def test_first_run_says_it_compiles_and_later_runs_only_load(tmp_path):
+    # a cache without the compiled marker stands for a fresh install (holding the kernels already, so that the
+    # test does not spend a minute compiling): the first run says what it does and leaves the marker, the next
+    # run is silent
+    import os
+    import shutil
+
+    import numba
+
+    from solver._jit import compiled_marker
+
+    cache = tmp_path / "numba"
+    shutil.copytree(numba.config.CACHE_DIR, cache, ignore=shutil.ignore_patterns(".cmech-compiled-*"))
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    cmd = [sys.executable, "-m", "solver.cli", "solve", "examples/ch2_table2_3_cantilever.json"]
+    first = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    assert first.returncode == 0, first.stderr
+    assert "compiling the solver kernels" in first.stderr and "kernels compiled in" in first.stderr
+    marker = compiled_marker()
+    assert marker is not None and list(cache.glob(".cmech-compiled-*")) == [cache / marker.name]
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr
+    assert "converged" in first.stdout and "converged" in again.stdout
