@@ -537,6 +537,13 @@ def _joint_rows(tb: _TableBuilder, spec: Spec, ji: int, ends: list[tuple[int, in
     rot = load_field("rotation")
     clamped = joint.type == "clamped" or (rot is not None and w == 1)
     if not clamped:
+        moments = load_fields("M")
+        if moments and w == 1:
+            # a pin with one link end (a crank on its bearing): the moment acts on that end
+            (li, e, dl), = delta
+            tb.add(jid, "moment", [(dl, q(li, e, "m"), nm(li, e, "m"))], " + ".join(f"M({jid})" for _ in moments),
+                   lterms=[(1.0, tb.slot(jid, "M", ml[0], ml[1], moment_scale)) for ml in moments])
+            return
         for li, e in ends:
             tb.add(jid, "moment", [(1.0, q(li, e, "m"), nm(li, e, "m"))])
         return

@@ -773,6 +773,8 @@ def cached_model(spec_in: Spec | dict | str) -> tuple[Model, np.ndarray]:
                 given = _LOADS.validate_python(spec_in.get("loads", []))
             except ValidationError:
                 given = None  # let the full validation name the field
+            if given is not None and any(ld.functions for ld in given):
+                given = None  # (values in time: the spec's own checks say where they belong)
             if given is not None:
                 return model, _load_values(model, given)
     spec = load_spec(spec_in)
@@ -840,6 +842,9 @@ def solve(spec: Spec | dict | str, *, warm: SolveState | None = None) -> Result:
     warm_up(load=False)
     t0 = time.perf_counter()
     model, loads = cached_model(spec)
+    if model.spec.analysis == "dynamic":
+        raise SpecError([("analysis", '"analysis": "dynamic" runs in time: solver.dynamics.simulate(spec), or '
+                          "cmech simulate spec.json")])
     with small_system_threads(model.n_unknowns):
         result = _solve_model(model, warm=warm, loads=loads, started=t0)
     result.time = time.perf_counter() - t0

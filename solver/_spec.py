@@ -15,10 +15,12 @@ import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
+from ._base import SpecModel
 from ._expr import ExprError, parse_formula
 from ._materials import MATERIALS, material_values
+from ._spec_dynamic import TIME_FIELDS, Damping, Newmark, TimeFunction, TimeGrid, TimeTable, time_function
 from ._units import FORCE_UNITS, LENGTH_UNITS
 
 __all__ = [
@@ -64,9 +66,7 @@ class SpecError(ValueError):
         return [{"field": p, "message": m} for p, m in self.problems]
 
 
-class _Base(BaseModel):
-    # revalidate_instances: a spec never keeps (and later sees changes to) a model instance its caller owns
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, revalidate_instances="always")
+_Base = SpecModel
 
 
 class Units(_Base):
@@ -103,6 +103,7 @@ class Joint(_Base):
     y: float
     type: Literal["clamped", "revolute"] = "clamped"
     ground: Literal["fixed"] | Slider | None = None
+    mass: Annotated[float, Field(ge=0, le=1e9)] | None = None  # kg (SI whatever the units): a point mass (dynamics)
 
     @field_validator("ground", mode="before")
     @classmethod
@@ -397,6 +398,37 @@ class Load(_Base):
     rotation: float | None = None
     unknown: list[Literal["Fx", "Fy", "M"]] | None = None
     follower: bool = False  # Fx, Fy (given in the undeformed state) turn with the joint's section
+    # dynamic analysis: values that vary in time, a formula in t or a table {"t": [...], "value": [...]}; give
+    # them as the field's value ("M": "0.02*t"): the field then holds the value at t = 0
+    functions: dict[Literal["Fx", "Fy", "M", "dx", "dy", "rotation"], str | TimeTable] | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _time_values(cls, data: Any) -> Any:
+        """Move load values given as functions of time into ``functions`` (the field keeps the value at 0)."""
+        if not isinstance(data, dict):
+            return data
+        funcs = dict(data.get("functions") or {}) if isinstance(data.get("functions") or {}, dict) else None
+        if funcs is None:
+            return data
+        out = dict(data)
+        for f in TIME_FIELDS:
+            v = out.get(f)
+            if isinstance(v, str | dict | TimeTable):
+                funcs[f] = v
+        for f, v in funcs.items():
+            if f in TIME_FIELDS:
+                try:
+                    out[f] = float(time_function(v, f)(0.0))
+                except ValueError:
+                    out[f] = 0.0  # (the spec's check names the field and says what is wrong)
+        if funcs:
+            out["functions"] = funcs
+        return out
+
+    def time_functions(self) -> dict[str, TimeFunction]:
+        """The fields that vary in time, parsed."""
+        return {f: time_function(v, f) for f, v in (self.functions or {}).items()}
 
     @model_validator(mode="after")
     def _consistent(self) -> Load:
@@ -446,6 +478,20 @@ class SolverOptions(_Base):
         return v
 
 
+class Dynamics(_Base):
+    """A dynamic analysis (``"analysis": "dynamic"``, thesis Ch. 3-4): Newmark time stepping with a GMSM
+    solve of the links' equations of motion on every step.
+
+    ``preload``: loads of a static solve that gives the initial state, released at ``t = 0`` (the thesis'
+    Ex. I.1); without it the mechanism starts undeformed.  It starts at rest either way."""
+
+    time: TimeGrid
+    newmark: Newmark = Field(default_factory=Newmark)
+    damping: Damping = Field(default_factory=Damping)
+    preload: Annotated[list[Load], Field(max_length=MAX_LOADS)] = Field(default_factory=list)
+    rotary_inertia: bool = True  # the rotational inertia rho I of the links' sections (Eq. 3.9a)
+
+
 class Bound(_Base):
     min: float | None = None
     max: float | None = None
@@ -457,12 +503,13 @@ class Spec(_Base):
     name: Annotated[str, Field(max_length=200)] = "unnamed"
     description: Annotated[str, Field(max_length=20000)] | None = None
     units: Units = Field(default_factory=Units)
-    analysis: Literal["forward", "inverse"] = "forward"
+    analysis: Literal["forward", "inverse", "dynamic"] = "forward"
     joints: Annotated[list[Joint], Field(min_length=1, max_length=MAX_JOINTS)]
     links: Annotated[list[Link], Field(min_length=1, max_length=MAX_LINKS)]
     loads: Annotated[list[Load], Field(max_length=MAX_LOADS)] = Field(default_factory=list)
     gravity: tuple[float, float] | None = None  # m/s^2 (SI whatever the spec's units): self-weight of links with rho
     solver: SolverOptions = Field(default_factory=SolverOptions)
+    dynamics: Dynamics | None = None  # time stepping of "analysis": "dynamic"
     checks: dict[str, Bound] = Field(default_factory=dict)
     reference: dict[str, Any] | None = None
 
@@ -522,6 +569,44 @@ def _from_validation_error(exc: ValidationError) -> SpecError:
             msg = "must be a finite number (NaN and infinity are not allowed)"
         problems.append((_format_loc(tuple(err["loc"])), msg))
     return SpecError(problems)
+
+
+def _check_dynamics(spec: Spec) -> list[tuple[str, str]]:
+    """The dynamic parts of a spec: only a dynamic analysis has time functions, masses and time stepping."""
+    problems: list[tuple[str, str]] = []
+    dynamic = spec.analysis == "dynamic"
+    if dynamic and spec.dynamics is None:
+        problems.append(("dynamics", 'a dynamic analysis needs "dynamics": {"time": {"end": ..., "step": ...}} '
+                         "(seconds)"))
+    if not dynamic and spec.dynamics is not None:
+        problems.append(("dynamics", 'time stepping is for "analysis": "dynamic"; set it, or delete "dynamics"'))
+    end = spec.dynamics.time.end if spec.dynamics is not None else 1.0
+    for i, ld in enumerate(spec.loads):
+        for f, v in (ld.functions or {}).items():
+            if not dynamic:
+                problems.append((f"loads[{i}].{f}", f"give a number (got {str(v)[:40]!r}); a load that varies in "
+                                 'time (a formula in t or a table) needs "analysis": "dynamic"'))
+            else:
+                try:
+                    time_function(v, f, end)
+                except ValueError as exc:
+                    problems.append((f"loads[{i}].{f}", str(exc).removeprefix(f"{f}: ")))
+        if ld.functions and ld.follower:
+            problems.append((f"loads[{i}].follower", "a follower force of a dynamic analysis is constant in time"))
+    if not dynamic:
+        for i, j in enumerate(spec.joints):
+            if j.mass:
+                problems.append((f"joints[{i}].mass", 'a point mass acts in a dynamic analysis only; set '
+                                 '"analysis": "dynamic", or delete it'))
+    else:
+        for i, ln in enumerate(spec.links):
+            if ln.rigid:
+                problems.append((f"links[{i}].rigid", "dynamic analysis models compliant links (give the link a "
+                                 "section with rho); rigid bodies in motion are not supported yet"))
+            elif ln.section is None or ln.section.rho is None or ln.section.area is None:
+                problems.append((f"links[{i}].section", "a link in motion needs its mass: a section with rho "
+                                 "(kg/m^3) and the area (A, or b and h)"))
+    return problems
 
 
 def _check_references(spec: Spec) -> list[tuple[str, str]]:
@@ -601,11 +686,14 @@ def _check_references(spec: Spec) -> list[tuple[str, str]]:
             problems.append((f"loads[{i}].joint", f"unknown joint {load.joint!r}; known joints: {known}"))
             continue
         joint = spec.joints[jidx[load.joint]]
-        if joint.type == "revolute" and (load.M is not None or (load.unknown and "M" in load.unknown)):
+        ends_at = sum((ln.start == joint.id) + (ln.end == joint.id) for ln in spec.links)
+        pin_moment = (load.M is not None and ends_at != 1) or (load.unknown and "M" in load.unknown)
+        if joint.type == "revolute" and pin_moment:
             problems.append(
                 (
                     f"loads[{i}].M",
-                    f"joint {joint.id} is revolute and cannot carry a moment; make it clamped or move the moment",
+                    f"joint {joint.id} is a pin between {ends_at} link ends, so a moment there has no link to act "
+                    "on; make it clamped, or put the moment where one link ends at a pin",
                 )
             )
         if load.rotation is not None and joint.type == "revolute" and link_count[joint.id] > 1:
@@ -691,7 +779,7 @@ def load_spec(data: Spec | dict[str, Any] | str | Path) -> Spec:
             raise _from_validation_error(exc) from None
     from ._methods import INTEGRATORS, METHODS  # local import: registry lives with the solver
 
-    problems = _check_references(spec)
+    problems = _check_references(spec) + _check_dynamics(spec)
     if spec.solver.method not in METHODS:
         problems.append(("solver.method", f"unknown method {spec.solver.method!r}; choose one of {sorted(METHODS)}"))
     if spec.solver.integrator not in INTEGRATORS:

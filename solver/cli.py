@@ -1,4 +1,4 @@
-"""``cmech`` command line: solve, sweep, tables, schema, bench, serve.
+"""``cmech`` command line: solve, sweep, simulate, tables, schema, bench, serve.
 
 Exit codes: 0 success; 1 a solve failed to converge or a check was violated;
 2 invalid input (the message names the field).
@@ -69,6 +69,47 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             for _, res in results:
                 out.write_text(res.model_dump_json(indent=1))
     return code
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    """A dynamic spec in time: frames to CSV (joint positions and energies), NDJSON or JSON."""
+    import csv
+    import io
+
+    from .dynamics import History, iter_simulation
+
+    hist = History("completed", "")
+    try:
+        spec = load_spec(args.spec)
+        if spec.dynamics is None:
+            raise SpecError([("analysis", '"cmech simulate" runs "analysis": "dynamic" specs; use "cmech solve"')])
+        bar = tqdm(total=spec.dynamics.time.steps, disable=args.quiet, unit="step", file=sys.stderr)
+        for _ in iter_simulation(spec, hist):
+            bar.update(hist.steps - bar.n)
+            bar.set_postfix_str(f"t = {hist.frames[-1].t:.4g} s", refresh=False)
+        bar.close()
+    except SpecError as exc:
+        _report_spec_error(args.spec, exc)
+        return EXIT_INVALID
+    out = args.output or ""
+    if out.endswith(".ndjson"):
+        text = "\n".join(hist.ndjson()) + "\n"
+    elif out.endswith(".json"):
+        text = json.dumps(hist.to_dict())
+    else:
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerows(hist.csv_rows())
+        text = buf.getvalue()
+    if out:
+        Path(out).write_text(text)
+    else:
+        sys.stdout.write(text)
+    if not args.quiet:
+        print(f"{args.spec}: {hist.status}: {hist.message} ({hist.time:.2f} s)", file=sys.stderr)
+    if not hist.completed:
+        print(f"{args.spec}: FAILED: {hist.message}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -177,6 +218,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="pseudo-arc-length continuation: trace through limit points (snap-through)")
     w.add_argument("-q", "--quiet", action="store_true")
     w.set_defaults(fn=_cmd_sweep)
+    d = sub.add_parser("simulate", help="run a dynamic spec in time (Newmark with GMSM on every step)")
+    d.add_argument("spec")
+    d.add_argument("-o", "--output", help="history: .csv (joints and energies per frame; default, on stdout), "
+                   ".ndjson (a frame per line, then the status) or .json")
+    d.add_argument("-q", "--quiet", action="store_true")
+    d.set_defaults(fn=_cmd_simulate)
     t = sub.add_parser("tables", help="print the GCM constraint table")
     t.add_argument("spec")
     t.add_argument("--json", action="store_true")
@@ -217,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-_SOLVING = ("solve", "sweep")  # commands that run the compiled kernels
+_SOLVING = ("solve", "sweep", "simulate")  # commands that run the compiled kernels
 
 
 def compile_kernels(quiet: bool = False) -> None:

@@ -1,6 +1,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 from specs import cantilever
 
@@ -94,3 +95,35 @@ def test_first_run_says_it_compiles_and_later_runs_only_load(tmp_path):
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr
     assert "converged" in first.stdout and "converged" in again.stdout
+
+
+def _short_dynamic(tmp_path, **time):
+    spec = json.loads((Path(__file__).parent.parent / "examples" / "ch4_ex4_slider_crank.json").read_text())
+    spec["dynamics"]["time"].update(time)
+    path = tmp_path / "dyn.json"
+    path.write_text(json.dumps(spec))
+    return path
+
+
+def test_simulate_writes_csv_and_ndjson(tmp_path, capsys):
+    path = _short_dynamic(tmp_path, end=0.05)
+    out = tmp_path / "h.csv"
+    assert main(["simulate", str(path), "-q", "-o", str(out)]) == 0
+    rows = out.read_text().splitlines()
+    assert rows[0].startswith("t,A.x,A.y") and "balance_error" in rows[0] and len(rows) == 12
+    nd = tmp_path / "h.ndjson"
+    assert main(["simulate", str(path), "-q", "-o", str(nd)]) == 0
+    lines = [json.loads(x) for x in nd.read_text().splitlines()]
+    assert lines[-1]["status"] == "completed" and len(lines) == 12 and "joints" in lines[0]
+
+
+def test_simulate_exit_codes(tmp_path, capsys):
+    assert main(["simulate", "examples/ch5_ex2_sixbar.json", "-q"]) == 2
+    assert "cmech solve" in capsys.readouterr().err
+    spec = json.loads(_short_dynamic(tmp_path, end=100.0).read_text())
+    spec["solver"]["time_limit"] = 0.2
+    path = tmp_path / "slow.json"
+    path.write_text(json.dumps(spec))
+    assert main(["simulate", str(path), "-q", "-o", str(tmp_path / "x.csv")]) == 1
+    err = capsys.readouterr().err
+    assert "FAILED" in err and "time limit" in err and "t = " in err

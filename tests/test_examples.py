@@ -18,7 +18,27 @@ SPECS = sorted(EXAMPLES.glob("*.json"))
 SCRIPTS = sorted(EXAMPLES.glob("*.py"))
 
 
-@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+STATIC_SPECS = [p for p in SPECS if json.loads(p.read_text()).get("analysis") != "dynamic"]
+DYNAMIC_SPECS = [p for p in SPECS if p not in STATIC_SPECS]
+
+
+@pytest.mark.parametrize("path", DYNAMIC_SPECS, ids=[p.stem for p in DYNAMIC_SPECS])
+def test_dynamic_example_runs_its_first_steps(path):
+    # a smoke run of the first 20 steps (tests/dynamics checks the motions against references)
+    from solver.dynamics import simulate
+
+    spec = json.loads(path.read_text())
+    tg = spec["dynamics"]["time"]
+    tg["end"] = 20 * tg["step"]
+    hist = simulate(spec)
+    assert hist.completed, hist.message
+    assert hist.steps == 20 and len(hist.frames) >= 2
+    scale = max(float(np.max(np.abs(hist.energy[k]))) for k in ("strain", "work_loads", "work_prescribed",
+                                                                 "kinetic_y", "kinetic_masses"))
+    assert abs(hist.energy["balance_error"][-1]) <= 0.02 * scale
+
+
+@pytest.mark.parametrize("path", STATIC_SPECS, ids=[p.stem for p in STATIC_SPECS])
 def test_example_solves_and_balances(path):
     spec = json.loads(path.read_text())
     model = build_model(spec)

@@ -37,3 +37,17 @@ def test_power_and_caret():
 def test_rejects_with_reason(text, needle):
     with pytest.raises(ExprError, match=needle):
         parse_formula(text)
+
+
+def test_time_formulas_with_min_and_max():
+    # the thesis' Eq. 4.1 in one piece: tau = min(t, Ts) spins up, then the rate is constant
+    from solver._expr import parse_formula
+
+    f = parse_formula("min(t, 2)**2 + 3*max(t - 2, 0)", "t", (0.0, 5.0))
+    t = np.array([0.0, 1.0, 2.0, 4.0])
+    assert np.allclose(f(t), [0.0, 1.0, 4.0, 10.0])
+    assert np.allclose(f.derivative(np.array([1.0, 3.0])), [2.0, 3.0])  # complex step through the switch
+    with pytest.raises(ExprError, match="'t' \\(time in s\\)"):
+        parse_formula("u + t", "t")
+    with pytest.raises(ExprError, match="two arguments"):
+        parse_formula("min(t)", "t")

@@ -146,11 +146,28 @@ def test_force_and_displacement_same_direction():
 
 
 def test_moment_on_revolute_joint():
+    # a pin between two link ends: the moment has no link to act on
     spec = cantilever()
+    spec["joints"].append({"id": "J3", "x": 2.0, "y": 0.0})
+    spec["links"].append({"id": "L2", "start": "J2", "end": "J3", "EI": 1.0})
     spec["joints"][1]["type"] = "revolute"
     spec["loads"][0]["M"] = 1.0
     err = _error(spec)
     assert "loads[0].M" in _fields(err)
+
+
+def test_moment_on_a_pin_with_one_link_acts_on_that_link():
+    # (a crank on its bearing): the same as a moment on a clamped tip
+    from solver import solve
+
+    spec = cantilever()
+    spec["loads"] = [{"joint": "J2", "M": 0.5}]
+    clamped = solve(spec)
+    spec["joints"][1]["type"] = "revolute"
+    pinned = solve(spec)
+    assert clamped.converged and pinned.converged
+    assert pinned.joints[1].x == pytest.approx(clamped.joints[1].x, abs=1e-12)
+    assert pinned.joints[1].y == pytest.approx(clamped.joints[1].y, abs=1e-12)
 
 
 def test_unknown_method_and_tol_range():

@@ -1,0 +1,241 @@
+"""Compiled segment flow of a link in motion: the thesis' Eqs. 3.12 after the Newmark substitution.
+
+The link's mass is lumped at the integration step nodes of every segment (trapezoidal weights: half a
+step at a segment's ends); between the nodes the link is the static beam.  On time step ``k + 1`` every
+node sees its acceleration as a linear function of its own position (Eq. 3.11a, with the mass-proportional
+damping of Eq. 3.8 folded in)::
+
+    x_tt + sigma x_t = alpha (x - x_k) + beta_x     (beta from the node's velocity and acceleration at k)
+
+so that, along ``u``, the six states ``y = (psi, m, x, y, h, v)`` (scaled units, ``n = (h, v)`` the force the
+part beyond ``u`` exerts on the part before it) follow the static equations between the nodes and jump at
+a node of weight ``w`` (its share of ``u``)::
+
+    psi' = eta' + (L/EI(u)) m
+    x'   = L ((1 + ca N) cos psi - cg V sin psi),   y' = L ((1 + ca N) sin psi + cg V cos psi)
+    m'   = h y' - v x',    h' = -L p_x,    v' = -L p_y                                 (between nodes)
+    [h, v] += L mu w (alpha (r - r_k) + beta_xy),  [m] += L jr w (alpha (psi - psi_k) + beta_psi)  (a node)
+
+with ``N = h cos psi + v sin psi``, ``V = v cos psi - h sin psi``, compliances ``ca = 1/EA`` and
+``cg = 1/(kappa G A)`` (zero: the inextensible elastica), ``mu = rho A`` and ``jr = rho I`` scaled, ``p``
+a dead load per length (self-weight).  The lumped system is a mechanical one (point masses joined by
+massless exact beams): it conserves energy under the average acceleration rule, and its frequencies
+converge with the square of the node spacing.  (Newmark at the Runge-Kutta stage values instead, as a
+first version did, has spurious growing modes once the time step resolves them.)
+
+Between the nodes the segment integrates with the static solver's Runge-Kutta tableaux
+(:data:`solver._kernel.INTEGRATORS`), with the variational equations ``S' = J S`` for the exact Jacobian
+``S = d y(end) / d y(start)`` (6 x 6), and two accumulated integrals: the strain energy and the potential
+of the dead load.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["flow_dynamic", "N_STATE", "HIST_COLS"]
+
+N_STATE = 6
+HIST_COLS = 6  # beta_x, beta_y, beta_psi and the position x, y, psi at step k, per node
+
+
+@njit(cache=True, nogil=True)
+def _rhs(p: float, m: float, x: float, y: float, h: float, v: float, a0: float, kk: float, ell: float,
+         ca: float, cg: float, px: float, py: float, f: np.ndarray, J: np.ndarray, sens: bool
+         ) -> tuple[float, float]:  # pragma: no cover - compiled
+    """The static right-hand side ``f`` (6,) at one stage, its Jacobian ``J`` (6, 6) when ``sens``, and the
+    densities of the strain energy and of the dead load's potential."""
+    c = math.cos(p)
+    s = math.sin(p)
+    nn = h * c + v * s
+    vq = v * c - h * s
+    e = 1.0 + ca * nn
+    g = cg * vq
+    xp = ell * (e * c - g * s)
+    yp = ell * (e * s + g * c)
+    f[0] = a0 + kk * m
+    f[1] = h * yp - v * xp
+    f[2] = xp
+    f[3] = yp
+    f[4] = -ell * px
+    f[5] = -ell * py
+    energy = 0.5 * (kk * m * m + ell * (ca * nn * nn + cg * vq * vq))
+    potential = -ell * (px * x + py * y)
+    if sens:
+        for i in range(N_STATE):
+            for j in range(N_STATE):
+                J[i, j] = 0.0
+        j20 = ell * (ca * vq * c - e * s + cg * nn * s - g * c)  # d x' / d psi
+        j30 = ell * (ca * vq * s + e * c - cg * nn * c - g * s)  # d y' / d psi
+        j2h = ell * (ca * c * c + cg * s * s)
+        j3h = ell * (ca - cg) * c * s
+        j2v = j3h
+        j3v = ell * (ca * s * s + cg * c * c)
+        J[0, 1] = kk
+        J[1, 0] = h * j30 - v * j20
+        J[1, 4] = yp + h * j3h - v * j2h
+        J[1, 5] = -xp + h * j3v - v * j2v
+        J[2, 0] = j20
+        J[2, 4] = j2h
+        J[2, 5] = j2v
+        J[3, 0] = j30
+        J[3, 4] = j3h
+        J[3, 5] = j3v
+    return energy, potential
+
+
+@njit(cache=True, nogil=True)
+def _jump(y: np.ndarray, S: np.ndarray, c_t: float, c_r: float, alpha: float, beta: np.ndarray,
+          sens: bool) -> None:  # pragma: no cover - compiled
+    """A node's inertia: ``(h, v) += c_t (alpha ((x, y) - r_k) + beta_xy)``, ``m += c_r (alpha (psi - psi_k) +
+    beta_psi)`` with ``beta = (beta_x, beta_y, beta_psi, x_k, y_k, psi_k)``: the increments since step ``k``,
+    so that a short step loses no digits to ``alpha x`` against ``beta``."""
+    y[4] += c_t * (alpha * (y[2] - beta[3]) + beta[0])
+    y[5] += c_t * (alpha * (y[3] - beta[4]) + beta[1])
+    y[1] += c_r * (alpha * (y[0] - beta[5]) + beta[2])
+    if sens:
+        for c_ in range(N_STATE):
+            S[4, c_] += c_t * alpha * S[2, c_]
+            S[5, c_] += c_t * alpha * S[3, c_]
+            S[1, c_] += c_r * alpha * S[0, c_]
+
+
+@njit(cache=True, nogil=True)
+def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.ndarray, beta: np.ndarray,
+                 wnode: np.ndarray, inert: np.ndarray, nsteps: np.ndarray, A: np.ndarray, b: np.ndarray,
+                 alpha: float, sens: bool, record: bool
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
+    """Integrate every segment of a time step.
+
+    Parameters
+    ----------
+    par : ndarray, shape (K, >= 7)
+        The static layout ``(L, L/EI0, -, -, du, 1/EA, 1/(kappa G A), ...)`` (scaled; see
+        :func:`solver._kernel.flow_segments`).
+    y0 : ndarray, shape (K, 6)
+        Segment start states ``(psi, m, x, y, h, v)`` (before the start node's inertia).
+    aux : ndarray, shape (K, nmax, s, >= 2)
+        ``eta'`` and ``I(0)/I(u)`` at every stage (the static problem's).
+    pload : ndarray, shape (K, nmax, s, 2)
+        Dead load per length ``p_x, p_y`` at every stage.
+    beta : ndarray, shape (K, nmax + 1, 6)
+        ``beta_x, beta_y, beta_psi`` of the Newmark substitution at every node (the acceleration is
+        ``alpha (r - r_k) + beta``) and the node's position ``x_k, y_k, psi_k`` at the last step.
+    wnode : ndarray, shape (K, nmax + 1)
+        The nodes' shares of ``u`` (trapezoidal: ``du / n``, half at the segment's ends).
+    inert : ndarray, shape (K, 2)
+        ``mu = rho A`` and ``jr = rho I`` per segment (scaled).
+    nsteps : ndarray of int, shape (K,)
+    A, b : ndarray, shapes (s, s), (s,)
+        Butcher tableau.
+    alpha : float
+        Coefficient of the position in the acceleration (``2 / (a2 dt^2)``, damping folded in); 0 with
+        ``beta = 0`` is the static beam.
+    sens, record : bool
+        Whether to integrate the sensitivities, and to record the node states.
+
+    Returns
+    -------
+    y1 : ndarray, shape (K, 6)
+        End states (after the end node's inertia).
+    S : ndarray, shape (K, 6, 6)
+        ``d y1 / d y0`` (zeros unless ``sens``).
+    nodes : ndarray, shape (K, nmax + 1, 6)
+        The state at every node (after its inertia; ``(1, 1, 6)`` zeros unless ``record``).
+    integrals : ndarray, shape (K, 2)
+        Strain energy and the dead load's potential of every segment (scaled).
+    ok : ndarray of bool, shape (K,)
+    """
+    K = y0.shape[0]
+    ns = b.shape[0]
+    nmax = aux.shape[1]
+    y1 = np.empty((K, N_STATE))
+    S_out = np.zeros((K, N_STATE, N_STATE))
+    nodes = np.zeros((K, nmax + 1, N_STATE)) if record else np.zeros((1, 1, N_STATE))
+    integrals = np.zeros((K, 2))
+    ok = np.ones(K, dtype=np.bool_)
+    kf = np.empty((ns, N_STATE))
+    ke = np.empty((ns, 2))
+    ks = np.empty((ns, N_STATE, N_STATE))
+    Y = np.empty(N_STATE)
+    SS = np.empty((N_STATE, N_STATE))
+    f = np.empty(N_STATE)
+    J = np.zeros((N_STATE, N_STATE))
+    y = np.empty(N_STATE)
+    S = np.empty((N_STATE, N_STATE))
+    for k in range(K):
+        ell = par[k, 0]
+        flex = par[k, 1]
+        ca = par[k, 5]
+        cg = par[k, 6]
+        ct = ell * inert[k, 0]
+        cr = ell * inert[k, 1]
+        n = nsteps[k]
+        hstep = par[k, 4] / n
+        for i in range(N_STATE):
+            y[i] = y0[k, i]
+            for j in range(N_STATE):
+                S[i, j] = 1.0 if i == j else 0.0
+        _jump(y, S, ct * wnode[k, 0], cr * wnode[k, 0], alpha, beta[k, 0], sens)
+        if record:
+            for i in range(N_STATE):
+                nodes[k, 0, i] = y[i]
+        for j in range(n):
+            for st in range(ns):
+                for i in range(N_STATE):
+                    acc = y[i]
+                    for q in range(st):
+                        acc += hstep * A[st, q] * kf[q, i]
+                    Y[i] = acc
+                en, pot = _rhs(Y[0], Y[1], Y[2], Y[3], Y[4], Y[5], aux[k, j, st, 0], flex * aux[k, j, st, 1], ell,
+                               ca, cg, pload[k, j, st, 0], pload[k, j, st, 1], f, J, sens)
+                ke[st, 0] = en
+                ke[st, 1] = pot
+                for i in range(N_STATE):
+                    kf[st, i] = f[i]
+                if sens:
+                    for i in range(N_STATE):
+                        for c_ in range(N_STATE):
+                            acc = S[i, c_]
+                            for q in range(st):
+                                acc += hstep * A[st, q] * ks[q, i, c_]
+                            SS[i, c_] = acc
+                    for i in range(N_STATE):
+                        for c_ in range(N_STATE):
+                            acc = 0.0
+                            for r in range(N_STATE):
+                                acc += J[i, r] * SS[r, c_]
+                            ks[st, i, c_] = acc
+            for i in range(N_STATE):
+                acc = 0.0
+                for st in range(ns):
+                    acc += b[st] * kf[st, i]
+                y[i] += hstep * acc
+                if sens:
+                    for c_ in range(N_STATE):
+                        acc2 = 0.0
+                        for st in range(ns):
+                            acc2 += b[st] * ks[st, i, c_]
+                        S[i, c_] += hstep * acc2
+            for q in range(2):
+                acc = 0.0
+                for st in range(ns):
+                    acc += b[st] * ke[st, q]
+                integrals[k, q] += hstep * acc
+            _jump(y, S, ct * wnode[k, j + 1], cr * wnode[k, j + 1], alpha, beta[k, j + 1], sens)
+            if record:
+                for i in range(N_STATE):
+                    nodes[k, j + 1, i] = y[i]
+        for i in range(N_STATE):
+            y1[k, i] = y[i]
+            if not math.isfinite(y[i]):
+                ok[k] = False
+            if sens:
+                for c_ in range(N_STATE):
+                    S_out[k, i, c_] = S[i, c_]
+                    if not math.isfinite(S[i, c_]):
+                        ok[k] = False
+    return y1, S_out, nodes, integrals, ok

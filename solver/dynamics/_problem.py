@@ -1,0 +1,244 @@
+"""One Newmark step as a multiple-shooting problem over the static GCM tables (thesis Ch. 3.3).
+
+The static model's tables hold at every instant: the joint rows ``B_E E + B_X X - c - B_L w(t) = 0``
+(with the end force ``n(1)`` at a link's end attachments, and a joint's point mass as the load ``-M a``
+on its force slots).  Along a link the force now varies (inertia), so every shooting segment carries all
+six states ``(psi, m, x, y, h, v)`` as unknowns::
+
+    z = [ per link: its first segment's start (psi m x y h v) | extras X | later segments' starts (6 each) ]
+    G = [ GCM rows (n_r)                                       | matching  s_k - Phi(s_{k-1})  (6 each) ]
+
+Jacobian, one link with three segments (``S_j = dPhi_j / ds_j`` from the variational equations, ``B0``,
+``B1``, ``Bn`` the table coefficients of the link's start, end and force quantities, ``C`` the end force's
+coefficients in the force rows)::
+
+               s_0          s_1     s_2                      X
+    GCM   [ B0 + Bn - C      0      B1 S_2[:4] + C S_2[4:]   BX ]
+    match [  -S_0            I        0                       0 ]
+    match [    0           -S_1       I                       0 ]
+
+(plus the point masses' ``M alpha`` on the rows of their joint's position).  Small systems factor ``J``
+densely, larger ones as a sparse LU.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
+
+from .._model import N_E, Model
+from .._shooting import Problem
+from ._kernel import HIST_COLS, N_STATE, flow_dynamic
+
+__all__ = ["DynamicProblem", "JointMass", "DENSE_MAX"]
+
+DENSE_MAX = 400  # unknowns at most for the dense factorization
+
+
+@dataclass(frozen=True)
+class JointMass:
+    """A point mass at a joint: its value (scaled), the load slots of ``Fx``, ``Fy`` there, and the link end
+    whose position is the joint's (``end`` 0 or 1)."""
+
+    mass: float
+    slot_x: int
+    slot_y: int
+    link: int
+    end: int
+
+
+class DynamicProblem:
+    """The shooting system of one time step (see the module docstring).
+
+    Parameters
+    ----------
+    model : Model
+        The static model of the mechanism (compliant links only).
+    static : Problem
+        Its static shooting problem on the discretization used in time (segments, steps, tableau, link
+        models): the layout and the stage-node data (``par``, ``aux``) come from it.
+    inert : ndarray, shape (K, 2)
+        ``rho A`` and ``rho I`` (scaled) of every segment.
+    masses : list of JointMass
+    """
+
+    def __init__(self, model: Model, static: Problem, inert: np.ndarray, masses: list[JointMass],
+                 pload: np.ndarray):
+        self.model = model
+        self.static = static
+        nl, nx = static.nl, static.nx
+        K = len(static.seg_link)
+        self.K, self.nl, self.nx = K, nl, nx
+        self.first, self.last = static.first_seg.copy(), static.last_seg.copy()
+        cols = np.zeros(K, dtype=np.int64)
+        nxt = 6 * nl + nx
+        for k in range(K):
+            i = int(static.seg_link[k])
+            if k == self.first[i]:
+                cols[k] = 6 * i
+            else:
+                cols[k] = nxt
+                nxt += N_STATE
+        self.seg_col = cols
+        self.n = nxt
+        self.nr = len(model.rows)
+        self.interior = np.array([k for k in range(K) if k != self.first[int(static.seg_link[k])]], dtype=np.int64)
+        self.match_row = self.nr + N_STATE * np.arange(len(self.interior))
+        self.par, self.aux, self.nsteps = static.par, static.aux, static.nsteps
+        self.tableau = static.disc.tableau
+        self.inert = np.ascontiguousarray(inert, dtype=float)
+        self.masses = masses
+        self.pload = np.ascontiguousarray(pload, dtype=float)
+        # the nodes' shares of u: trapezoidal, half a step at the segment's ends
+        self.wnode = np.zeros((K, self.aux.shape[1] + 1))
+        for k in range(K):
+            n = int(self.nsteps[k])
+            self.wnode[k, : n + 1] = static.seg_du[k] / n
+            self.wnode[k, [0, n]] *= 0.5
+        self._tables()
+
+    # ------------------------------------------------------------------ setup
+    def _tables(self) -> None:
+        """Index arrays of the residual and the Jacobian's triplets (constant part and flow blocks)."""
+        m, nl = self.model, self.nl
+        be = scipy.sparse.csr_matrix(m.BE).tocoo()
+        link, qty = be.col // N_E, be.col % N_E
+        start = (qty < 4) | (qty >= 8)
+        # the start state and (h, v) = n(0) of link i are z[6 i + 0..5]
+        zc = 6 * link[start] + np.where(qty[start] < 4, qty[start], qty[start] - 4)
+        rows, cols, vals = [be.row[start]], [zc], [be.data[start]]
+        bx = scipy.sparse.csr_matrix(m.BX).tocoo() if m.BX.shape[1] else None
+        if bx is not None:
+            rows.append(bx.row)
+            cols.append(6 * nl + bx.col)
+            vals.append(bx.data)
+        ef = np.array(m.end_force_terms, dtype=float).reshape(-1, 4)
+        self.ef_row, self.ef_link = ef[:, 0].astype(np.int64), ef[:, 1].astype(np.int64)
+        self.ef_c = ef[:, 2:4]
+        # the end force n(1) - n(0): -C on the start's (h, v)
+        rows += [self.ef_row, self.ef_row]
+        cols += [6 * self.ef_link + 4, 6 * self.ef_link + 5]
+        vals += [-self.ef_c[:, 0], -self.ef_c[:, 1]]
+        # matching: +I on the segment's own start
+        d = np.arange(N_STATE)
+        rows.append((self.match_row[:, None] + d[None, :]).ravel())
+        cols.append((self.seg_col[self.interior][:, None] + d[None, :]).ravel())
+        vals.append(np.ones(len(self.interior) * N_STATE))
+        self.J0 = (np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+        end = (qty >= 4) & (qty < 8)
+        self.end_row, self.end_link, self.end_q, self.end_val = be.row[end], link[end], qty[end] - 4, be.data[end]
+        bl = scipy.sparse.csr_matrix(m.BL)
+        self.BL = bl
+        self.BL_dense_cols = {k: np.asarray(bl[:, k].todense()).ravel() for mm in self.masses
+                              for k in (mm.slot_x, mm.slot_y)}
+
+    # ------------------------------------------------------------- evaluation
+    def starts(self, z: np.ndarray) -> np.ndarray:
+        """Segment start states (K, 6) of ``z``."""
+        return z[self.seg_col[:, None] + np.arange(N_STATE)[None, :]]
+
+    def zero_beta(self) -> np.ndarray:
+        """Zeros of the nodes' Newmark data (K, nmax + 1, 6)."""
+        return np.zeros((self.K, self.aux.shape[1] + 1, HIST_COLS))
+
+    def flow(self, z: np.ndarray, beta: np.ndarray, alpha: float, sens: bool = True, record: bool = False
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`solver.dynamics._kernel.flow_dynamic` from the unknowns ``z``: ``(y1, S, nodes,
+        integrals, ok)``."""
+        tab = self.tableau
+        return flow_dynamic(self.par, np.ascontiguousarray(self.starts(z)), self.aux, self.pload, beta, self.wnode,
+                            self.inert, self.nsteps, tab.A, tab.b, float(alpha), sens, record)
+
+    def end_quantities(self, z: np.ndarray, y1: np.ndarray) -> np.ndarray:
+        """``E`` (l, 10) of the GCM: start state, end state, ``n(0)`` of every link."""
+        E = np.zeros((self.nl, N_E))
+        idx = 6 * np.arange(self.nl)
+        E[:, 0:4] = z[idx[:, None] + np.arange(4)[None, :]]
+        E[:, 4:8] = y1[self.last, 0:4]
+        E[:, 8:10] = z[idx[:, None] + np.array([4, 5])[None, :]]
+        return E
+
+    def joint_position(self, z: np.ndarray, y1: np.ndarray, jm: JointMass) -> np.ndarray:
+        """Position (2,) of a point mass's joint."""
+        if jm.end == 0:
+            return z[6 * jm.link + 2: 6 * jm.link + 4]
+        return y1[self.last[jm.link], 2:4]
+
+    def residual_jacobian(self, z: np.ndarray, y1: np.ndarray, S: np.ndarray, w: np.ndarray, alpha: float,
+                          mass_beta: np.ndarray, mass_load: np.ndarray, jac: bool = True
+                          ) -> tuple[np.ndarray, scipy.sparse.coo_matrix | None]:
+        """Residual ``G`` (n,) and Jacobian (COO, n x n) at ``z`` with the flow ``(y1, S)``.
+
+        ``w`` (slots,) the scaled load values at this time; ``mass_beta`` (masses, 4) the point masses'
+        ``beta`` and position at the last step (acceleration = ``alpha (r - r_k) + beta``) and ``mass_load``
+        (masses, 2) their dead loads (weight)."""
+        m = self.model
+        E = self.end_quantities(z, y1)
+        w = w.copy()
+        for k, jm in enumerate(self.masses):
+            r = self.joint_position(z, y1, jm)
+            acc = alpha * (r - mass_beta[k, 2:4]) + mass_beta[k, :2]
+            w[jm.slot_x] += -jm.mass * acc[0] + mass_load[k, 0]
+            w[jm.slot_y] += -jm.mass * acc[1] + mass_load[k, 1]
+        X = z[6 * self.nl: 6 * self.nl + self.nx]
+        G = np.empty(self.n)
+        g = m.BE @ E.ravel() - m.c - self.BL @ w
+        if self.nx:
+            g = g + m.BX @ X
+        dn = y1[self.last[self.ef_link], 4:6] - z[6 * self.ef_link[:, None] + np.array([4, 5])[None, :]]
+        np.add.at(g, self.ef_row, np.sum(self.ef_c * dn, axis=1))
+        G[: self.nr] = g
+        prev = self.interior - 1
+        G[self.nr:] = (self.starts(z)[self.interior] - y1[prev]).ravel()
+        if not jac:
+            return G, None
+        rows, cols, vals = list(self.J0[:1]), list(self.J0[1:2]), list(self.J0[2:])
+        d = np.arange(N_STATE)
+        # the end state through the last segment's flow: B1 S[:4, :]
+        last = self.last[self.end_link]
+        rows.append(np.repeat(self.end_row, N_STATE))
+        cols.append((self.seg_col[last][:, None] + d[None, :]).ravel())
+        vals.append((self.end_val[:, None] * S[last, self.end_q, :]).ravel())
+        # the end force n(1): C S[4:6, :]
+        lastf = self.last[self.ef_link]
+        rows.append(np.repeat(self.ef_row, N_STATE))
+        cols.append((self.seg_col[lastf][:, None] + d[None, :]).ravel())
+        vals.append((self.ef_c[:, :1] * S[lastf, 4, :] + self.ef_c[:, 1:] * S[lastf, 5, :]).ravel())
+        # matching: -S of the segment before
+        rows.append(np.repeat((self.match_row[:, None] + d[None, :]).ravel(), N_STATE))
+        cols.append(np.tile(self.seg_col[prev][:, None] + d[None, :], (1, N_STATE)).ravel())
+        vals.append(-S[prev].reshape(-1))
+        # point masses: -B_L[:, slot] * (-M alpha) d r / dz
+        for jm in self.masses:
+            for comp, slot in ((0, jm.slot_x), (1, jm.slot_y)):
+                col_bl = self.BL_dense_cols[slot]
+                nz = np.flatnonzero(col_bl)
+                if jm.end == 0:
+                    rows.append(nz)
+                    cols.append(np.full(nz.size, 6 * jm.link + 2 + comp))
+                    vals.append(col_bl[nz] * jm.mass * alpha)
+                else:
+                    ls = self.last[jm.link]
+                    rows.append(np.repeat(nz, N_STATE))
+                    cols.append(np.tile(self.seg_col[ls] + d, nz.size))
+                    vals.append((col_bl[nz][:, None] * jm.mass * alpha * S[ls, 2 + comp, :][None, :]).ravel())
+        J = scipy.sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                    shape=(self.n, self.n))
+        return G, J
+
+    def solve_linear(self, J: scipy.sparse.coo_matrix, G: np.ndarray) -> np.ndarray | None:
+        """``J^-1 G`` (None where ``J`` is singular)."""
+        try:
+            if self.n <= DENSE_MAX:
+                lu = scipy.linalg.lu_factor(J.toarray(), check_finite=False)
+                dz = scipy.linalg.lu_solve(lu, G, check_finite=False)
+            else:
+                dz = scipy.sparse.linalg.splu(J.tocsc()).solve(G)
+        except (RuntimeError, ValueError, np.linalg.LinAlgError):
+            return None
+        return dz if np.all(np.isfinite(dz)) else None
+

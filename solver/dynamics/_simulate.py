@@ -1,0 +1,581 @@
+"""Time stepping (thesis Ch. 3.3): Newmark in time, a GMSM solve of the links' equations of motion per step.
+
+Data path: the dynamic spec -> its static twin (the same mechanism as a forward spec: the GCM tables,
+the shooting layout and the stage nodes) -> the initial state (undeformed, or a static solve under the
+preload) -> per time step the Newmark substitution at every mass node (:mod:`._newmark`), a damped Newton
+solve of :class:`._problem.DynamicProblem` from the previous step, the nodes' new velocities and
+accelerations, the energies -> frames (:mod:`._history`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._model import Model, build_model
+from .._shooting import Discretization, Problem, problem_for
+from .._solve import solve_model
+from .._spec import Spec, SpecError, load_spec
+from .._spec_dynamic import TimeFunction
+from ._history import ENERGY_FIELDS, Frame, History
+from ._kernel import N_STATE
+from ._newmark import NewmarkStep
+from ._problem import DynamicProblem, JointMass
+
+__all__ = ["simulate", "iter_simulation", "DEFAULT_SEGMENTS", "DEFAULT_STEPS", "DEFAULT_INTEGRATOR"]
+
+DEFAULT_SEGMENTS = 4     # shooting segments per link (solver.segments overrides)
+DEFAULT_STEPS = 8        # Runge-Kutta steps per segment (solver.steps overrides)
+DEFAULT_INTEGRATOR = "rk4"  # its stage nodes carry the motion (solver.integrator overrides)
+MAX_NEWTON = 25          # iterations per time step
+RESIDUAL_FACTOR = 1e-3   # a step converges at max|G| <= RESIDUAL_FACTOR * solver.tol (1 + max|state|) (scaled)
+BACKTRACK = 0.5
+MIN_DAMPING = 2.0**-10
+MAX_SPLITS = 4           # a step that does not converge is halved this often at most
+PREDICTOR_ORDER = 3      # points of the extrapolation that starts every step (3: quadratic)
+ROUNDING_FACTOR = 100.0  # a step whose residual cannot decrease within this factor of tol counts as converged
+ROUNDING_STEP = 1e-12    # a Newton correction this small (relative to 1 + max|z|) is rounding: converged
+
+
+@dataclass
+class _Setup:
+    """Everything a run needs, built once."""
+
+    spec: Spec
+    model: Model
+    static: Problem
+    dyn: DynamicProblem
+    functions: dict[int, TimeFunction]  # slot -> its value in time (spec units; times the slot's scale)
+    base: np.ndarray                    # (slots,) scaled load values of the run (constant ones)
+    force_slots: list[tuple[int, int, int, int]]  # (slot, link, end, conjugate: 0 x, 1 y, 2 psi)
+    prescribed_ends: list[tuple[int, int]]         # link ends at joints with a prescribed motion
+    z0: np.ndarray
+    mass_weight: np.ndarray              # (masses, 2) weight of the point masses (scaled)
+    models: dict[str, str]
+
+
+def _twin(spec: Spec) -> tuple[dict[str, Any], int, list[tuple[str, int]]]:
+    """The forward spec of the same mechanism: time functions at their ``t = 0`` values, a zero force load at
+    every point mass (its inertia goes there), static solver options with the dynamics' discretization.
+    Returns it, the number of dynamic load entries, and the point masses as ``(joint, load index)``."""
+    assert spec.dynamics is not None
+    data = spec.model_dump(mode="json", exclude_none=True)
+    data["analysis"] = "forward"
+    data.pop("dynamics", None)
+    loads = [{k: v for k, v in ld.items() if k != "functions"} for ld in data.get("loads", [])]
+    n_dyn = len(loads)
+    masses: list[tuple[str, int]] = []
+    for i, j in enumerate(spec.joints):
+        data["joints"][i].pop("mass", None)
+        if j.mass:
+            if j.ground is not None or any(ld.joint == j.id and (ld.dx is not None or ld.dy is not None)
+                                           for ld in spec.loads):
+                raise SpecError([(f"joints[{i}].mass", "a point mass needs a joint that moves freely (not a ground "
+                                  "nor a prescribed motion)")])
+            masses.append((j.id, len(loads)))
+            loads.append({"joint": j.id, "Fx": 0.0, "Fy": 0.0})
+    data["loads"] = loads
+    opts = data.setdefault("solver", {})
+    given = spec.solver.model_fields_set
+    opts["segments"] = spec.solver.segments or DEFAULT_SEGMENTS
+    opts["steps"] = spec.solver.steps or DEFAULT_STEPS
+    opts["integrator"] = spec.solver.integrator if "integrator" in given else DEFAULT_INTEGRATOR
+    if spec.solver.model == "thesis-shear":
+        raise SpecError([("solver.model", 'the dynamic link model is the Simo-Reissner beam: use "reissner" '
+                          '(shear and axial strain), "extensible" or "elastica"')])
+    # auto: the extensible beam (every link in motion has a section with its area, so EA is known)
+    opts["model"] = "extensible" if spec.solver.model == "auto" else spec.solver.model
+    opts["stability"] = False
+    opts["stable_path"] = False
+    opts["time_limit"] = spec.solver.time_limit
+    return data, n_dyn, masses
+
+
+def _setup(spec: Spec) -> _Setup:
+    assert spec.dynamics is not None
+    twin, n_dyn, mass_loads = _twin(spec)
+    model = build_model(load_spec(twin))
+    units, Lr, Fr = model.units, model.L_ref, model.F_ref
+    for ln in model.links:
+        if ln.line is not None and ln.line.pressure != 0.0:
+            raise SpecError([(f"links[{ln.index}].line_load.normal", "a follower pressure is not supported in a "
+                              "dynamic analysis yet")])
+    if model.follower_terms:
+        raise SpecError([("loads", "follower forces are not supported in a dynamic analysis yet")])
+    from .._kernel import INTEGRATORS
+
+    opts = model.spec.solver
+    tab = INTEGRATORS[opts.integrator]
+    if tab.series:
+        raise SpecError([("solver.integrator", "a dynamic analysis needs a Runge-Kutta integrator (its stage "
+                          "nodes carry the motion), e.g. rk4 or dopri5")])
+    nl = len(model.links)
+    disc = Discretization(tuple([int(opts.segments or DEFAULT_SEGMENTS)] * nl),
+                          tuple([int(opts.steps or DEFAULT_STEPS)] * nl), tuple(0.0 for _ in range(nl)), tab,
+                          tuple(ln.strain for ln in model.links) if any(any(ln.strain) for ln in model.links)
+                          else ())
+    static = problem_for(model, disc)
+    K = len(static.seg_link)
+    # masses per segment: mu = rho A L_ref^2 / F_ref, jr = rho I / F_ref (time in s)
+    inert = np.zeros((K, 2))
+    for k in range(K):
+        ln = model.links[int(static.seg_link[k])]
+        sec = ln.spec.section if ln.spec is not None else None
+        assert sec is not None and sec.rho is not None and sec.area is not None
+        inert[k, 0] = sec.rho * sec.area * units.length**2 * Lr**2 / Fr
+        if spec.dynamics.rotary_inertia:
+            inert[k, 1] = sec.rho * sec.second_moment * units.length**4 / Fr
+    masses = []
+    for jid, li in mass_loads:
+        ji = model.spec.joint_index()[jid]
+        attach = next((ln.index, 0) for ln in model.links if ln.start == ji) if any(
+            ln.start == ji for ln in model.links) else next((ln.index, 1) for ln in model.links if ln.end == ji)
+        mj = next(j for j in spec.joints if j.id == jid).mass or 0.0
+        masses.append(JointMass(mj * Lr / Fr, model.slot_index(jid, "Fx", li), model.slot_index(jid, "Fy", li),
+                                *attach))
+    g = spec.gravity or (0.0, 0.0)
+    mass_weight = np.array([[next(j for j in spec.joints if j.id == jid).mass * g[0] / Fr,  # type: ignore[operator]
+                             next(j for j in spec.joints if j.id == jid).mass * g[1] / Fr]  # type: ignore[operator]
+                            for jid, _ in mass_loads]).reshape(-1, 2)
+    # dead load per length at the stages (self-weight), and the link masses at the step nodes
+    nmax, ns = static.aux.shape[1], tab.stages
+    p = np.zeros((K, nmax, ns, 2))
+    for k in range(K):
+        ln = model.links[int(static.seg_link[k])]
+        n = int(static.nsteps[k])
+        if ln.line is not None and ln.line.dead:
+            u = static.seg_u0[k] + (np.arange(n)[:, None] + tab.c[None, :]) * (float(static.seg_du[k]) / n)
+            dens = ln.line.density(u)
+            p[k, :n, :, 0], p[k, :n, :, 1] = dens.real, dens.imag
+    dyn = DynamicProblem(model, static, inert, masses, p)
+    # load values in time
+    base = model.load_values.copy()
+    functions: dict[int, TimeFunction] = {}
+    force_slots, prescribed_joints = [], set()
+    jidx = model.spec.joint_index()
+    for k, slot in enumerate(model.slots):
+        li = slot.load_index
+        if li < 0:
+            continue
+        if li >= n_dyn:
+            base[k] = 0.0  # (a point mass's slot: its inertia is added per step)
+            continue
+        ld = spec.loads[li]
+        fns = ld.time_functions()
+        if slot.field in fns:
+            functions[k] = fns[slot.field]
+        ji = jidx[slot.joint]
+        if slot.field in ("Fx", "Fy", "M"):
+            end_at: tuple[int, int] | None = next(((ln.index, 0) for ln in model.links if ln.start == ji), next(
+                ((ln.index, 1) for ln in model.links if ln.end == ji), None))
+            if end_at is not None:
+                force_slots.append((k, end_at[0], end_at[1], {"Fx": 0, "Fy": 1, "M": 2}[slot.field]))
+        else:
+            prescribed_joints.add(ji)
+    prescribed_ends = [(ln.index, e) for ln in model.links for e, ji in ((0, ln.start), (1, ln.end))
+                       if ji in prescribed_joints]
+    z0 = _initial_unknowns(spec, twin, model, static, dyn)
+    models = {ln.id: (model.links[ln.index].model if any(ln.strain) else "elastica")
+              + (", rotational inertia" if spec.dynamics.rotary_inertia else "") for ln in model.links}
+    return _Setup(spec, model, static, dyn, functions, base, force_slots, prescribed_ends, z0, mass_weight, models)
+
+
+def _initial_unknowns(spec: Spec, twin: dict[str, Any], model: Model, static: Problem, dyn: DynamicProblem
+                      ) -> np.ndarray:
+    """The unknowns (n,) of the initial state: a static solve of the mechanism under the preload (its own
+    model: a prescribed preload displacement is no constraint of the run), or the undeformed mechanism."""
+    assert spec.dynamics is not None
+    nl = len(model.links)
+    if spec.dynamics.preload:
+        pre_spec = {**twin, "loads": [ld.model_dump(mode="json", exclude_none=True) for ld in spec.dynamics.preload]}
+        pre_model = build_model(load_spec(pre_spec))
+        res = solve_model(pre_model)
+        if not res.converged or res._state is None:
+            raise SpecError([("dynamics.preload", f"the static solve of the initial state failed: {res.message}")])
+        if res._state.disc != static.disc:
+            raise SpecError([("dynamics.preload", "the static solve of the initial state chose another "
+                              "discretization; give solver.segments and solver.steps")])
+        zs, src = res._state.z, problem_for(pre_model, res._state.disc)
+        extras = {e.label: zs[6 * nl + i] for i, e in enumerate(pre_model.extras)}
+        lam_q = 1.0  # (the line loads, self-weight, act in the preloaded state)
+    else:
+        zs, src, extras, lam_q = static.initial_guess(), static, {}, 0.0
+    z0 = np.zeros(dyn.n)
+    for k in range(len(static.seg_link)):
+        ln = model.links[int(static.seg_link[k])]
+        c = dyn.seg_col[k]
+        z0[c: c + 4] = zs[src.start_cols[k]]
+        n0 = complex(zs[6 * ln.index + 4], zs[6 * ln.index + 5])
+        if ln.line is not None and lam_q:
+            n0 += lam_q * complex(ln.line.H(np.array([static.seg_u0[k]]))[0])
+        z0[c + 4], z0[c + 5] = n0.real, n0.imag
+    for i, e in enumerate(model.extras):
+        z0[6 * nl + i] = extras.get(e.label, 1.0 if e.kind == "q" else 0.0)
+    return z0
+
+
+def _loads_at(st: _Setup, t: float) -> np.ndarray:
+    w = st.base.copy()
+    for k, fn in st.functions.items():
+        w[k] = float(fn(t)) * st.model.slots[k].scale
+    return w
+
+
+def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.ndarray, mass_beta: np.ndarray,
+            tol: float) -> tuple[np.ndarray, bool, int, float]:
+    """Damped Newton on one time step from ``z``: ``(z, converged, iterations, residual)``."""
+    dyn = st.dyn
+
+    def merit(zz: np.ndarray) -> tuple[float, np.ndarray | None]:
+        y1, _, _, _, ok = dyn.flow(zz, beta, alpha, sens=False)
+        if not np.all(ok):
+            return math.inf, None
+        G, _ = dyn.residual_jacobian(zz, y1, np.zeros((dyn.K, N_STATE, N_STATE)), w, alpha, mass_beta,
+                                     st.mass_weight, jac=False)
+        return float(np.max(np.abs(G))), G
+
+    res = math.inf
+    for it in range(MAX_NEWTON + 1):
+        y1, S, _, _, ok = dyn.flow(z, beta, alpha, sens=True)
+        if not np.all(ok):
+            return z, False, it, math.inf
+        G, J = dyn.residual_jacobian(z, y1, S, w, alpha, mass_beta, st.mass_weight)
+        res = float(np.max(np.abs(G)))
+        # relative to the size of the states (angles of a spinning link grow without bound)
+        tol_z = tol * (1.0 + float(np.max(np.abs(y1))))
+        if res <= tol_z:
+            return z, True, it, res
+        if it == MAX_NEWTON or J is None:
+            break
+        dz = dyn.solve_linear(J, G)
+        if dz is None:
+            return z, False, it, res
+        if float(np.max(np.abs(dz))) <= ROUNDING_STEP * (1.0 + float(np.max(np.abs(z)))):
+            return z, True, it, res  # (the correction is at rounding level: as converged as the data allow)
+        b = 1.0
+        while b >= MIN_DAMPING:
+            trial = z - b * dz
+            r_t, _ = merit(trial)
+            if r_t < res or (b == 1.0 and r_t <= 10 * res and it == 0):
+                z = trial
+                break
+            b *= BACKTRACK
+        else:
+            # no decrease along the correction: at rounding level when already close to tol
+            return z, res <= ROUNDING_FACTOR * tol_z, it, res
+    return z, False, MAX_NEWTON, res
+
+
+def _node_state(nodes: np.ndarray) -> np.ndarray:
+    """Positions ``(x, y, psi)`` (K, nmax + 1, 3) of the nodes."""
+    return np.stack([nodes[..., 2], nodes[..., 3], nodes[..., 0]], axis=-1)
+
+
+def _energies(st: _Setup, integrals: np.ndarray, vel: np.ndarray, mass_r: np.ndarray, mass_v: np.ndarray
+              ) -> dict[str, float]:
+    """Kinetic, strain and gravity energy (J) of a state (see :data:`ENERGY_FIELDS`)."""
+    dyn, static = st.dyn, st.static
+    scale = st.model.F_ref * st.model.L_ref
+    c = static.par[:, 0][:, None] * dyn.wnode  # L w of every node
+    mu = dyn.inert[:, 0][:, None]
+    jr = dyn.inert[:, 1][:, None]
+    return {
+        "kinetic_x": float(np.sum(0.5 * mu * c * vel[..., 0] ** 2)) * scale,
+        "kinetic_y": float(np.sum(0.5 * mu * c * vel[..., 1] ** 2)) * scale,
+        "kinetic_rotation": float(np.sum(0.5 * jr * c * vel[..., 2] ** 2)) * scale,
+        "kinetic_masses": float(sum(0.5 * jm.mass * float(mass_v[k] @ mass_v[k])
+                                    for k, jm in enumerate(dyn.masses))) * scale,
+        "strain": float(np.sum(integrals[:, 0])) * scale,
+        "gravity": (float(np.sum(integrals[:, 1])) - float(np.sum(st.mass_weight * mass_r))) * scale,
+    }
+
+
+def _end_values(dyn: DynamicProblem, z: np.ndarray, y1: np.ndarray, link: int, end: int) -> np.ndarray:
+    """``(x, y, psi, Fx, Fy, M)`` at a link end, with the force and moment the joint exerts on the link."""
+    if end == 0:
+        s = z[6 * link: 6 * link + 6]
+        return np.array([s[2], s[3], s[0], -s[4], -s[5], -s[1]])
+    s = y1[dyn.last[link]]
+    return np.array([s[2], s[3], s[0], s[4], s[5], s[1]])
+
+
+def _frame(st: _Setup, t: float, z: np.ndarray, y1: np.ndarray, nodes_all: np.ndarray, energy: dict[str, float],
+           its: int, res: float) -> Frame:
+    model, dyn, static = st.model, st.dyn, st.static
+    lu = model.units.length
+    Lr, Fr, Mr = model.L_ref, model.F_ref, model.M_ref
+    fu, mu_ = model.units.force, model.units.moment
+    joints: dict[str, tuple[float, float]] = {}
+    for ln in model.links:
+        for e, ji in ((0, ln.start), (1, ln.end)):
+            jid = model.spec.joints[ji].id
+            if jid not in joints:
+                ev = _end_values(dyn, z, y1, ln.index, e)
+                joints[jid] = (float(ev[0]) * Lr / lu, float(ev[1]) * Lr / lu)
+    links: dict[str, dict[str, Any]] = {}
+    for ln in model.links:
+        segs = range(int(dyn.first[ln.index]), int(dyn.last[ln.index]) + 1)
+        nodes = np.concatenate([nodes_all[k, : int(static.nsteps[k])] for k in segs]
+                               + [y1[dyn.last[ln.index]][None]])
+        n0 = z[6 * ln.index + 4: 6 * ln.index + 6]
+        n1 = y1[dyn.last[ln.index], 4:6]
+        links[ln.id] = {"x": (nodes[:, 2] * Lr / lu).tolist(), "y": (nodes[:, 3] * Lr / lu).tolist(),
+                        "psi": nodes[:, 0].tolist(), "M": (nodes[:, 1] * Mr / mu_).tolist(),
+                        "n0": (n0 * Fr / fu).tolist(), "n1": (n1 * Fr / fu).tolist()}
+    return Frame(t, joints, links, dict(energy), its, res)
+
+
+@dataclass
+class _Motion:
+    """The state of a run at time ``t``: unknowns, flow, the nodes' motion, the point masses', the work done."""
+
+    t: float
+    z: np.ndarray
+    y1: np.ndarray
+    nodes: np.ndarray
+    q: np.ndarray          # (K, nmax + 1, 3) node positions x, y, psi
+    vel: np.ndarray
+    acc: np.ndarray
+    mass_r: np.ndarray     # (masses, 2)
+    mass_v: np.ndarray
+    mass_a: np.ndarray
+    w: np.ndarray          # load values (scaled) at t
+    ends: dict[tuple[int, int], np.ndarray]
+    energy: dict[str, float]
+    work_loads: float = 0.0
+    work_prescribed: float = 0.0
+    past: list[tuple[float, np.ndarray]] = field(default_factory=list)  # the last (t, z) before t, newest last
+
+
+_STORED = ("kinetic_x", "kinetic_y", "kinetic_rotation", "kinetic_masses", "strain", "gravity")
+
+
+def _total(energy: dict[str, float]) -> float:
+    return sum(energy[k] for k in _STORED)
+
+
+def _initial_motion(st: _Setup) -> _Motion:
+    """At rest in the initial state (its nodes from a flow without inertia; for an undeformed start without the
+    dead load either, so that the nodes sit on the undeformed links)."""
+    dyn = st.dyn
+    z = st.z0
+    pload = dyn.pload
+    if st.spec.dynamics is not None and not st.spec.dynamics.preload:
+        dyn.pload = np.zeros_like(pload)
+    try:
+        y1, _, nodes, integrals, _ = dyn.flow(z, dyn.zero_beta(), 0.0, sens=False, record=True)
+    finally:
+        dyn.pload = pload
+    q = _node_state(nodes)
+    mass_r = np.array([dyn.joint_position(z, y1, jm) for jm in dyn.masses]).reshape(-1, 2)
+    keys = {(i, e) for _, i, e, _ in st.force_slots} | set(st.prescribed_ends)
+    vel = np.zeros_like(q)
+    acc, mass_a = _initial_accelerations(st, q)
+    return _Motion(0.0, z, y1, nodes, q, vel, acc, mass_r, np.zeros_like(mass_r), mass_a, _loads_at(st, 0.0),
+                   {key: _end_values(dyn, z, y1, *key) for key in keys},
+                   _energies(st, integrals, vel, mass_r, np.zeros_like(mass_r)))
+
+
+def _initial_accelerations(st: _Setup, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The accelerations (nodes (K, nmax + 1, 3), point masses (masses, 2)) at ``t = 0``.
+
+    The links' elastic forces follow from the initial positions, which balance the initial loads (the
+    preload's, or none); a force load that differs at ``t = 0`` (a released preload, a step load) is
+    unbalanced only at its joint, so it accelerates the masses there: the link end nodes and the point
+    mass, together; released undeformed under gravity, every mass but at the grounds falls freely at first.
+    (A moment that jumps is left out: its rotational acceleration would need the rotary
+    inertia of the end nodes, and the average acceleration start of zero is only first-order wrong.)"""
+    dyn, model, spec = st.dyn, st.model, st.spec
+    assert spec.dynamics is not None
+    acc = np.zeros_like(q)
+    mass_a = np.zeros((len(dyn.masses), 2))
+    if spec.gravity is not None and not spec.dynamics.preload:
+        # undeformed and at rest, nothing holds the weight yet: every mass falls freely but at the grounds
+        g = np.asarray(spec.gravity, dtype=float) / model.L_ref
+        acc[..., :2] = g
+        mass_a[:] = g
+        for ln in model.links:
+            if spec.joints[ln.start].ground is not None:
+                acc[int(dyn.first[ln.index]), 0, :2] = 0.0
+            if spec.joints[ln.end].ground is not None:
+                k = int(dyn.last[ln.index])
+                acc[k, int(dyn.nsteps[k]), :2] = 0.0
+    Fr = model.F_ref
+    fu = model.units.force / Fr
+    for ji, joint in enumerate(spec.joints):
+        if joint.ground is not None:
+            continue
+        d = np.zeros(2)
+        for ld, sign in [(ld, 1.0) for ld in spec.loads] + [(ld, -1.0) for ld in spec.dynamics.preload]:
+            if ld.joint != joint.id or ld.follower:
+                continue
+            fns = ld.time_functions() if sign > 0 else {}
+            for c, f in enumerate(("Fx", "Fy")):
+                v = float(fns[f](0.0)) if f in fns else getattr(ld, f)
+                d[c] += sign * (v or 0.0) * fu
+        if not d.any():
+            continue
+        ends = [(int(dyn.first[ln.index]), 0) for ln in model.links if ln.start == ji] + [
+            (int(dyn.last[ln.index]), int(dyn.nsteps[dyn.last[ln.index]])) for ln in model.links if ln.end == ji]
+        m_nodes = sum(float(dyn.par[k, 0] * dyn.inert[k, 0] * dyn.wnode[k, j]) for k, j in ends)
+        m_joint = sum(jm.mass for jm in dyn.masses if model.links[jm.link].start == ji and jm.end == 0
+                      or model.links[jm.link].end == ji and jm.end == 1)
+        if m_nodes + m_joint <= 0.0:
+            continue
+        a = d / (m_nodes + m_joint)
+        for k, j in ends:
+            acc[k, j, :2] += a
+        for n, jm in enumerate(dyn.masses):
+            if (model.links[jm.link].start if jm.end == 0 else model.links[jm.link].end) == ji:
+                mass_a[n] += a
+    return acc, mass_a
+
+
+def _predicted(mo: _Motion, t_new: float) -> np.ndarray:
+    """The start of a step's Newton iteration: the unknowns extrapolated to ``t_new`` through the last
+    converged steps (Lagrange, up to :data:`PREDICTOR_ORDER`): a node that moves keeps moving (the last state
+    itself would stand for a sudden stop, an acceleration of ``2 v / (a2 dt)``)."""
+    pts = [*mo.past, (mo.t, mo.z)]
+    out = np.zeros_like(mo.z)
+    for i, (ti, zi) in enumerate(pts):
+        c = 1.0
+        for j, (tj, _) in enumerate(pts):
+            if j != i:
+                c *= (t_new - tj) / (ti - tj)
+        out += c * zi
+    return out
+
+
+def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma: float, tol: float,
+             depth: int = 0) -> tuple[bool, int, float]:
+    """One Newmark step of ``mo`` to ``t_new`` (in place): ``(converged, iterations, residual)``.
+
+    Newton starts from the extrapolated state, then from the last one; where neither converges the step
+    is split in two, up to :data:`MAX_SPLITS` times."""
+    dyn = st.dyn
+    nm = NewmarkStep(t_new - mo.t, a1, a2, sigma)
+    beta = np.concatenate([nm.beta(mo.vel, mo.acc), mo.q], axis=-1)
+    w = _loads_at(st, t_new)
+    mass_beta = np.concatenate([nm.beta(mo.mass_v, mo.mass_a), mo.mass_r], axis=-1)
+    z, conv, its, res = _newton(st, _predicted(mo, t_new), beta, nm.alpha, w, mass_beta, tol)
+    if not conv and mo.past:
+        z, conv, its2, res = _newton(st, mo.z, beta, nm.alpha, w, mass_beta, tol)
+        its += its2
+    if not conv:
+        if depth >= MAX_SPLITS:
+            return False, its, res
+        t_mid = 0.5 * (mo.t + t_new)
+        ok, its1, res = _advance(st, mo, t_mid, a1, a2, sigma, tol, depth + 1)
+        if not ok:
+            return False, its + its1, res
+        ok, its2, res = _advance(st, mo, t_new, a1, a2, sigma, tol, depth + 1)
+        return ok, its + its1 + its2, res
+    y1, _, nodes, integrals, _ = dyn.flow(z, beta, nm.alpha, sens=False, record=True)
+    q = _node_state(nodes)
+    mo.vel, mo.acc = nm.update(q, mo.q, mo.vel, mo.acc)
+    r = np.array([dyn.joint_position(z, y1, jm) for jm in dyn.masses]).reshape(-1, 2)
+    mo.mass_v, mo.mass_a = nm.update(r, mo.mass_r, mo.mass_v, mo.mass_a)
+    ends = {key: _end_values(dyn, z, y1, *key) for key in mo.ends}
+    scale = st.model.F_ref * st.model.L_ref
+    for k, i, e, c in st.force_slots:
+        mo.work_loads += 0.5 * (mo.w[k] + w[k]) * (ends[(i, e)][c] - mo.ends[(i, e)][c]) * scale
+    for key in st.prescribed_ends:
+        a, b = mo.ends[key], ends[key]
+        mo.work_prescribed += float(0.5 * (a[3:] + b[3:]) @ (b[:3] - a[:3])) * scale
+    mo.past = [*mo.past[-(PREDICTOR_ORDER - 1):], (mo.t, mo.z)] if PREDICTOR_ORDER > 1 else []
+    mo.t, mo.z, mo.y1, mo.nodes, mo.q, mo.mass_r, mo.w, mo.ends = t_new, z, y1, nodes, q, r, w, ends
+    mo.energy = _energies(st, integrals, mo.vel, r, mo.mass_v)
+    return True, its, res
+
+
+def iter_simulation(spec_in: Spec | dict | str, history: History | None = None) -> Iterator[Frame]:
+    """Simulate a dynamic spec, yielding each output frame as it is computed.
+
+    Parameters
+    ----------
+    spec_in : Spec, dict, JSON text or path
+        ``"analysis": "dynamic"`` with ``dynamics.time``.
+    history : History, optional
+        Filled as the run goes (status, message, energies of every step); :func:`simulate` passes one.
+
+    Yields
+    ------
+    Frame
+
+    Raises
+    ------
+    SpecError
+        Invalid spec (the field named).
+    """
+    t_wall = time.perf_counter()
+    spec = load_spec(spec_in)
+    if spec.analysis != "dynamic" or spec.dynamics is None:
+        raise SpecError([("analysis", 'simulate() runs "analysis": "dynamic" with "dynamics": {"time": ...}; '
+                          "use solve() for a static analysis")])
+    st = _setup(spec)
+    hist = history if history is not None else History("completed", "")
+    dyn, tg = st.dyn, spec.dynamics.time
+    a1, a2 = spec.dynamics.newmark.parameters
+    sigma = spec.dynamics.damping.mass
+    hist.newmark, hist.models, hist.steps = (a1, a2), st.models, 0
+    deadline = t_wall + spec.solver.time_limit if spec.solver.time_limit else math.inf
+    tol = RESIDUAL_FACTOR * spec.solver.tol
+    mo = _initial_motion(st)
+    energy = {**mo.energy, "work_loads": 0.0, "work_prescribed": 0.0, "balance_error": 0.0}
+    total0 = _total(mo.energy)
+    n_steps = tg.steps
+    times = [0.0]
+    series: dict[str, list[float]] = {name: [energy[name]] for name in ENERGY_FIELDS}
+    hist.frames.append(frame := _frame(st, 0.0, mo.z, mo.y1, mo.nodes, energy, 0, 0.0))
+    yield frame
+    # (the state starts without acceleration: exact for an unloaded start or a load that starts from zero; a
+    # load released at once (a preload) makes the first step's energy err by O(dt), see History)
+    conv, its, res = True, 0, 0.0
+    for step in range(1, n_steps + 1):
+        t_new = min(step * tg.step, tg.end)
+        if time.perf_counter() > deadline:
+            hist.status, hist.message = "failed", (
+                f"time limit ({spec.solver.time_limit:g} s) reached at t = {mo.t:.6g} s after {step - 1} steps; "
+                "set solver.time_limit null for longer runs")
+            break
+        if conv:
+            conv, its, res = _advance(st, mo, t_new, a1, a2, sigma, tol)
+        if not conv:
+            hist.status, hist.message = "failed", (f"the step to t = {t_new:.6g} s did not converge (residual "
+                                                   f"{res:.2e} after {its} iterations)")
+            break
+        energy = {**mo.energy, "work_loads": mo.work_loads, "work_prescribed": mo.work_prescribed,
+                  "balance_error": _total(mo.energy) - total0 - mo.work_loads - mo.work_prescribed}
+        times.append(mo.t)
+        for name in ENERGY_FIELDS:
+            series[name].append(energy[name])
+        hist.steps = step
+        if step % tg.output_every == 0 or step == n_steps:
+            hist.frames.append(frame := _frame(st, mo.t, mo.z, mo.y1, mo.nodes, energy, its, res))
+            yield frame
+    else:
+        hist.message = (f"{n_steps} Newmark steps (a1 = {a1:.4g}, a2 = {a2:.4g}) of {tg.step:g} s to t = "
+                        f"{tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step")
+    hist.times = np.array(times)
+    hist.energy = {k: np.array(v) for k, v in series.items()}
+    hist.time = time.perf_counter() - t_wall
+
+
+def simulate(spec: Spec | dict | str) -> History:
+    """Simulate a dynamic spec (see :func:`iter_simulation`) and return its whole history.
+
+    Returns
+    -------
+    History
+        ``status`` ``"completed"`` or ``"failed"`` (a step that did not converge, or the time limit), with
+        the frames computed until then.
+    """
+    hist = History("completed", "")
+    for _ in iter_simulation(spec, hist):
+        pass
+    return hist
