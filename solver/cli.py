@@ -241,11 +241,13 @@ def _parser() -> argparse.ArgumentParser:
     sv.add_argument("--log-level", default="warning")
     sv.set_defaults(fn=_cmd_serve)
     b = sub.add_parser("bench", help="speed benchmarks against scipy's solve_bvp")
-    b.add_argument("suite", nargs="?", default="core", choices=["core", "server", "study", "scaling", "fuzz"],
+    b.add_argument("suite", nargs="?", default="core",
+                   choices=["core", "server", "study", "scaling", "fuzz", "dynamics"],
                    help="core: solver against solve_bvp; server: live drag round trip and page load; "
                         "study: speed-accuracy charts and stability map into docs/ (--repeats < 10: quick); "
                         "scaling: time against links, cmech and OpenSees at 1e-6, into docs/scaling.md "
-                        "(--repeats < 10: quick, up to ~50 links, no docs)")
+                        "(--repeats < 10: quick, up to ~50 links, no docs); dynamics: period and tip error against "
+                        "wall time, cmech against OpenSees transient, into docs/dynamics.md")
     b.add_argument("--repeats", type=int, default=30)
     b.add_argument("-o", "--output", default=None, help="write the figures as JSON here")
     b.set_defaults(fn=_cmd_bench)
