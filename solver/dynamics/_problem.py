@@ -135,6 +135,7 @@ class DynamicProblem:
         self.BL = bl
         self.BL_dense_cols = {k: np.asarray(bl[:, k].todense()).ravel() for mm in self.masses
                               for k in (mm.slot_x, mm.slot_y)}
+        self._pattern()
 
     # ------------------------------------------------------------- evaluation
     def starts(self, z: np.ndarray) -> np.ndarray:
@@ -170,8 +171,9 @@ class DynamicProblem:
 
     def residual_jacobian(self, z: np.ndarray, y1: np.ndarray, S: np.ndarray, w: np.ndarray, alpha: float,
                           mass_beta: np.ndarray, mass_load: np.ndarray, jac: bool = True
-                          ) -> tuple[np.ndarray, scipy.sparse.coo_matrix | None]:
-        """Residual ``G`` (n,) and Jacobian (COO, n x n) at ``z`` with the flow ``(y1, S)``.
+                          ) -> tuple[np.ndarray, np.ndarray | scipy.sparse.csc_matrix | None]:
+        """Residual ``G`` (n,) and Jacobian (n x n: dense up to :data:`DENSE_MAX` unknowns, else CSC) at ``z``
+        with the flow ``(y1, S)``.
 
         ``w`` (slots,) the scaled load values at this time; ``mass_beta`` (masses, 4) the point masses'
         ``beta`` and position at the last step (acceleration = ``alpha (r - r_k) + beta``) and ``mass_load``
@@ -196,48 +198,56 @@ class DynamicProblem:
         G[self.nr:] = (self.starts(z)[self.interior] - y1[prev]).ravel()
         if not jac:
             return G, None
-        rows, cols, vals = list(self.J0[:1]), list(self.J0[1:2]), list(self.J0[2:])
-        d = np.arange(N_STATE)
-        # the end state through the last segment's flow: B1 S[:4, :]
-        last = self.last[self.end_link]
-        rows.append(np.repeat(self.end_row, N_STATE))
-        cols.append((self.seg_col[last][:, None] + d[None, :]).ravel())
-        vals.append((self.end_val[:, None] * S[last, self.end_q, :]).ravel())
-        # the end force n(1): C S[4:6, :]
-        lastf = self.last[self.ef_link]
-        rows.append(np.repeat(self.ef_row, N_STATE))
-        cols.append((self.seg_col[lastf][:, None] + d[None, :]).ravel())
-        vals.append((self.ef_c[:, :1] * S[lastf, 4, :] + self.ef_c[:, 1:] * S[lastf, 5, :]).ravel())
-        # matching: -S of the segment before
-        rows.append(np.repeat((self.match_row[:, None] + d[None, :]).ravel(), N_STATE))
-        cols.append(np.tile(self.seg_col[prev][:, None] + d[None, :], (1, N_STATE)).ravel())
-        vals.append(-S[prev].reshape(-1))
-        # point masses: -B_L[:, slot] * (-M alpha) d r / dz
+        # the values in the order of the pattern built in _pattern()
+        last, lastf = self.last[self.end_link], self.last[self.ef_link]
+        vals = [self.J0[2], (self.end_val[:, None] * S[last, self.end_q, :]).ravel(),
+                (self.ef_c[:, :1] * S[lastf, 4, :] + self.ef_c[:, 1:] * S[lastf, 5, :]).ravel(),
+                -S[prev].reshape(-1)]
         for jm in self.masses:
             for comp, slot in ((0, jm.slot_x), (1, jm.slot_y)):
                 col_bl = self.BL_dense_cols[slot]
                 nz = np.flatnonzero(col_bl)
                 if jm.end == 0:
-                    rows.append(nz)
-                    cols.append(np.full(nz.size, 6 * jm.link + 2 + comp))
                     vals.append(col_bl[nz] * jm.mass * alpha)
                 else:
-                    ls = self.last[jm.link]
-                    rows.append(np.repeat(nz, N_STATE))
-                    cols.append(np.tile(self.seg_col[ls] + d, nz.size))
-                    vals.append((col_bl[nz][:, None] * jm.mass * alpha * S[ls, 2 + comp, :][None, :]).ravel())
-        J = scipy.sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                                    shape=(self.n, self.n))
-        return G, J
+                    vals.append((col_bl[nz][:, None] * jm.mass * alpha
+                                 * S[self.last[jm.link], 2 + comp, :][None, :]).ravel())
+        v = np.concatenate(vals)
+        if self.n <= DENSE_MAX:
+            return G, np.bincount(self.flat, weights=v, minlength=self.n * self.n).reshape(self.n, self.n)
+        return G, scipy.sparse.csc_matrix((v, (self.rows, self.cols)), shape=(self.n, self.n))
 
-    def solve_linear(self, J: scipy.sparse.coo_matrix, G: np.ndarray) -> np.ndarray | None:
+    def _pattern(self) -> None:
+        """The Jacobian's (row, column) pairs in the order :meth:`residual_jacobian` gives the values."""
+        d = np.arange(N_STATE)
+        last, lastf = self.last[self.end_link], self.last[self.ef_link]
+        prev = self.interior - 1
+        rows = [self.J0[0], np.repeat(self.end_row, N_STATE), np.repeat(self.ef_row, N_STATE),
+                np.repeat((self.match_row[:, None] + d[None, :]).ravel(), N_STATE)]
+        cols = [self.J0[1], (self.seg_col[last][:, None] + d[None, :]).ravel(),
+                (self.seg_col[lastf][:, None] + d[None, :]).ravel(),
+                np.tile(self.seg_col[prev][:, None] + d[None, :], (1, N_STATE)).ravel()]
+        for jm in self.masses:
+            for comp, slot in ((0, jm.slot_x), (1, jm.slot_y)):
+                nz = np.flatnonzero(self.BL_dense_cols[slot])
+                if jm.end == 0:
+                    rows.append(nz)
+                    cols.append(np.full(nz.size, 6 * jm.link + 2 + comp))
+                else:
+                    rows.append(np.repeat(nz, N_STATE))
+                    cols.append(np.tile(self.seg_col[self.last[jm.link]] + d, nz.size))
+        self.rows = np.concatenate(rows).astype(np.int64)
+        self.cols = np.concatenate(cols).astype(np.int64)
+        self.flat = self.rows * self.n + self.cols
+
+    def solve_linear(self, J: np.ndarray | scipy.sparse.csc_matrix, G: np.ndarray) -> np.ndarray | None:
         """``J^-1 G`` (None where ``J`` is singular)."""
         try:
-            if self.n <= DENSE_MAX:
-                lu = scipy.linalg.lu_factor(J.toarray(), check_finite=False)
+            if isinstance(J, np.ndarray):
+                lu = scipy.linalg.lu_factor(J, check_finite=False)
                 dz = scipy.linalg.lu_solve(lu, G, check_finite=False)
             else:
-                dz = scipy.sparse.linalg.splu(J.tocsc()).solve(G)
+                dz = scipy.sparse.linalg.splu(J).solve(G)
         except (RuntimeError, ValueError, np.linalg.LinAlgError):
             return None
         return dz if np.all(np.isfinite(dz)) else None

@@ -22,8 +22,8 @@ from .._shooting import Discretization, Problem, problem_for
 from .._solve import solve_model
 from .._spec import Spec, SpecError, load_spec
 from .._spec_dynamic import TimeFunction
+from .._threads import small_system_threads
 from ._history import ENERGY_FIELDS, Frame, History
-from ._kernel import N_STATE
 from ._newmark import NewmarkStep
 from ._problem import DynamicProblem, JointMass
 
@@ -36,6 +36,7 @@ MAX_NEWTON = 25          # iterations per time step
 RESIDUAL_FACTOR = 1e-3   # a step converges at max|G| <= RESIDUAL_FACTOR * solver.tol (1 + max|state|) (scaled)
 BACKTRACK = 0.5
 MIN_DAMPING = 2.0**-10
+_NO_S = np.zeros((0, 6, 6))  # (a residual without the Jacobian needs no sensitivities)
 MAX_SPLITS = 4           # a step that does not converge is halved this often at most
 PREDICTOR_ORDER = 3      # points of the extrapolation that starts every step (3: quadratic)
 ROUNDING_FACTOR = 100.0  # a step whose residual cannot decrease within this factor of tol counts as converged
@@ -227,48 +228,48 @@ def _loads_at(st: _Setup, t: float) -> np.ndarray:
 
 
 def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.ndarray, mass_beta: np.ndarray,
-            tol: float) -> tuple[np.ndarray, bool, int, float]:
-    """Damped Newton on one time step from ``z``: ``(z, converged, iterations, residual)``."""
+            tol: float) -> tuple[np.ndarray, bool, int, float, tuple | None]:
+    """Damped Newton on one time step from ``z``: ``(z, converged, iterations, residual, flow)`` with
+    ``flow`` the recorded flow at the answer (``(y1, nodes, integrals)``, None unless converged).
+
+    A trial point is evaluated without sensitivities (and with the nodes recorded): when it converges, that
+    is the answer; otherwise its sensitivities follow."""
     dyn = st.dyn
 
-    def merit(zz: np.ndarray) -> tuple[float, np.ndarray | None]:
-        y1, _, _, _, ok = dyn.flow(zz, beta, alpha, sens=False)
+    def residual(zz: np.ndarray) -> tuple[float, float, tuple | None]:
+        y1, _, nodes, integrals, ok = dyn.flow(zz, beta, alpha, sens=False, record=True)
         if not np.all(ok):
-            return math.inf, None
-        G, _ = dyn.residual_jacobian(zz, y1, np.zeros((dyn.K, N_STATE, N_STATE)), w, alpha, mass_beta,
-                                     st.mass_weight, jac=False)
-        return float(np.max(np.abs(G))), G
+            return math.inf, math.inf, None
+        G, _ = dyn.residual_jacobian(zz, y1, _NO_S, w, alpha, mass_beta, st.mass_weight, jac=False)
+        return float(np.max(np.abs(G))), tol * (1.0 + float(np.max(np.abs(y1)))), (y1, nodes, integrals)
 
-    res = math.inf
-    for it in range(MAX_NEWTON + 1):
+    res, tol_z, rec = residual(z)
+    if res <= tol_z:
+        return z, True, 0, res, rec
+    for it in range(1, MAX_NEWTON + 1):
         y1, S, _, _, ok = dyn.flow(z, beta, alpha, sens=True)
         if not np.all(ok):
-            return z, False, it, math.inf
+            return z, False, it, math.inf, None
         G, J = dyn.residual_jacobian(z, y1, S, w, alpha, mass_beta, st.mass_weight)
-        res = float(np.max(np.abs(G)))
-        # relative to the size of the states (angles of a spinning link grow without bound)
-        tol_z = tol * (1.0 + float(np.max(np.abs(y1))))
-        if res <= tol_z:
-            return z, True, it, res
-        if it == MAX_NEWTON or J is None:
-            break
-        dz = dyn.solve_linear(J, G)
+        dz = dyn.solve_linear(J, G) if J is not None else None
         if dz is None:
-            return z, False, it, res
+            return z, False, it, res, None
         if float(np.max(np.abs(dz))) <= ROUNDING_STEP * (1.0 + float(np.max(np.abs(z)))):
-            return z, True, it, res  # (the correction is at rounding level: as converged as the data allow)
+            return z, True, it, res, rec  # (the correction is at rounding level: as converged as the data allow)
         b = 1.0
         while b >= MIN_DAMPING:
             trial = z - b * dz
-            r_t, _ = merit(trial)
-            if r_t < res or (b == 1.0 and r_t <= 10 * res and it == 0):
-                z = trial
+            r_t, tol_t, rec_t = residual(trial)
+            if r_t < res or (b == 1.0 and r_t <= 10 * res and it == 1):
+                z, res, tol_z, rec = trial, r_t, tol_t, rec_t
                 break
             b *= BACKTRACK
         else:
             # no decrease along the correction: at rounding level when already close to tol
-            return z, res <= ROUNDING_FACTOR * tol_z, it, res
-    return z, False, MAX_NEWTON, res
+            return z, res <= ROUNDING_FACTOR * tol_z, it, res, rec
+        if res <= tol_z:
+            return z, True, it, res, rec
+    return z, False, MAX_NEWTON, res, None
 
 
 def _node_state(nodes: np.ndarray) -> np.ndarray:
@@ -462,9 +463,9 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     beta = np.concatenate([nm.beta(mo.vel, mo.acc), mo.q], axis=-1)
     w = _loads_at(st, t_new)
     mass_beta = np.concatenate([nm.beta(mo.mass_v, mo.mass_a), mo.mass_r], axis=-1)
-    z, conv, its, res = _newton(st, _predicted(mo, t_new), beta, nm.alpha, w, mass_beta, tol)
+    z, conv, its, res, rec = _newton(st, _predicted(mo, t_new), beta, nm.alpha, w, mass_beta, tol)
     if not conv and mo.past:
-        z, conv, its2, res = _newton(st, mo.z, beta, nm.alpha, w, mass_beta, tol)
+        z, conv, its2, res, rec = _newton(st, mo.z, beta, nm.alpha, w, mass_beta, tol)
         its += its2
     if not conv:
         if depth >= MAX_SPLITS:
@@ -475,7 +476,8 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
             return False, its + its1, res
         ok, its2, res = _advance(st, mo, t_new, a1, a2, sigma, tol, depth + 1)
         return ok, its + its1 + its2, res
-    y1, _, nodes, integrals, _ = dyn.flow(z, beta, nm.alpha, sens=False, record=True)
+    assert rec is not None
+    y1, nodes, integrals = rec
     q = _node_state(nodes)
     mo.vel, mo.acc = nm.update(q, mo.q, mo.vel, mo.acc)
     r = np.array([dyn.joint_position(z, y1, jm) for jm in dyn.masses]).reshape(-1, 2)
@@ -544,7 +546,8 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None) 
                 "set solver.time_limit null for longer runs")
             break
         if conv:
-            conv, its, res = _advance(st, mo, t_new, a1, a2, sigma, tol)
+            with small_system_threads(dyn.n):  # (not across a yield: the caller's own work keeps its BLAS)
+                conv, its, res = _advance(st, mo, t_new, a1, a2, sigma, tol)
         if not conv:
             hist.status, hist.message = "failed", (f"the step to t = {t_new:.6g} s did not converge (residual "
                                                    f"{res:.2e} after {its} iterations)")
