@@ -37,6 +37,8 @@ class Frame:
         Newton iterations of this step.
     residual : float
         Its final residual (scaled units).
+    reactions : dict of str to (Fx, Fy, M)
+        Per ground joint, the force and moment the support exerts on the link ends there.
     """
 
     t: float
@@ -45,10 +47,12 @@ class Frame:
     energy: dict[str, float]
     iterations: int
     residual: float
+    reactions: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {"t": self.t, "joints": {k: list(v) for k, v in self.joints.items()}, "links": self.links,
-                "energy": self.energy, "iterations": self.iterations, "residual": self.residual}
+                "reactions": {k: list(v) for k, v in self.reactions.items()}, "energy": self.energy,
+                "iterations": self.iterations, "residual": self.residual}
 
 
 @dataclass

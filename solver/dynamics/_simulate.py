@@ -328,7 +328,15 @@ def _frame(st: _Setup, t: float, z: np.ndarray, y1: np.ndarray, nodes_all: np.nd
         links[ln.id] = {"x": (nodes[:, 2] * Lr / lu).tolist(), "y": (nodes[:, 3] * Lr / lu).tolist(),
                         "psi": nodes[:, 0].tolist(), "M": (nodes[:, 1] * Mr / mu_).tolist(),
                         "n0": (n0 * Fr / fu).tolist(), "n1": (n1 * Fr / fu).tolist()}
-    return Frame(t, joints, links, dict(energy), its, res)
+    reactions: dict[str, tuple[float, float, float]] = {}
+    for ji, joint in enumerate(model.spec.joints):
+        if joint.ground is None:
+            continue
+        # what the support gives the link ends there (a load at a support goes into the support itself)
+        r = sum((_end_values(dyn, z, y1, ln.index, e)[3:] for ln in model.links for e, j in
+                 ((0, ln.start), (1, ln.end)) if j == ji), np.zeros(3))
+        reactions[joint.id] = (float(r[0]) * Fr / fu, float(r[1]) * Fr / fu, float(r[2]) * Mr / mu_)
+    return Frame(t, joints, links, dict(energy), its, res, reactions)
 
 
 @dataclass
@@ -419,6 +427,10 @@ def _initial_accelerations(st: _Setup, q: np.ndarray) -> tuple[np.ndarray, np.nd
             for c, f in enumerate(("Fx", "Fy")):
                 v = float(fns[f](0.0)) if f in fns else getattr(ld, f)
                 d[c] += sign * (v or 0.0) * fu
+        if spec.dynamics.preload:  # a point mass's weight is a load of the run, not of the preloaded state
+            for n, jm in enumerate(dyn.masses):
+                if (model.links[jm.link].start if jm.end == 0 else model.links[jm.link].end) == ji:
+                    d += st.mass_weight[n]
         if not d.any():
             continue
         ends = [(int(dyn.first[ln.index]), 0) for ln in model.links if ln.start == ji] + [

@@ -265,3 +265,19 @@ def test_thesis_example_i1_period():
     assert abs(period / (2 * math.pi / w_lin) - 1) < 0.02
     assert abs(period / 0.49 - 1) < 0.05 and abs(period / 0.485 - 1) < 0.04
     assert abs(hist.energy["balance_error"][-1]) < 0.02 * hist.energy["strain"][0]
+
+
+def test_reactions_balance_the_motion_of_a_rigidly_hanging_weight():
+    # a tip mass on a clamped rod under gravity, released from its static sag under the same weight: at rest
+    # it stays (the preload is its weight), and the support holds weight of rod and mass
+    m0 = 0.01
+    g = [0.0, -9.81]
+    hist = simulate(cantilever(0.05, 0.005, preload=[{"joint": "B", "Fy": -m0 * 9.81}], mass=m0, gravity=g,
+                               steps=16))
+    assert hist.completed, hist.message
+    first, last = hist.frames[0], hist.frames[-1]
+    assert last.joints["B"] == pytest.approx(first.joints["B"], abs=1e-9)
+    Fx, Fy, M = last.reactions["A"]
+    weight = (m0 + RHO_A * L) * 9.81
+    assert Fy == pytest.approx(weight, rel=1e-6) and abs(Fx) < 1e-9 * weight
+    assert max(hist.energy["kinetic_y"]) < 1e-12 * hist.energy["strain"][0]
