@@ -40,6 +40,7 @@ const json = async (method, url, body) => (await request(method, url, body)).jso
 
 export const api = {
   examples: () => json("GET", "/api/examples"),
+  materials: () => json("GET", "/api/materials"),
   example: (name) => json("GET", `/api/examples/${encodeURIComponent(name)}`),
   schema: () => json("GET", "/api/schema"),
   solve: (spec) => json("POST", "/api/solve", spec),
@@ -71,10 +72,15 @@ export const api = {
 };
 
 /**
- * Live solving over WS /api/live. `request(spec)` never queues more than one
- * message: while one is in flight the newest spec waits and is sent when the
- * answer comes back. Only the answer to the newest id sent is delivered.
+ * Live solving over WS /api/live. Every edit is sent at once: the server works on one message at a
+ * time and a newer one supersedes those still waiting there (they are never answered), so the
+ * newest edit waits at most for the solve in progress, not for a client-side round trip. Answers
+ * come in the order sent; an answer newer than the last one delivered is delivered (an older one
+ * never is), and the ids sent before it are settled (superseded). At most MAX_IN_FLIGHT messages
+ * are outstanding; beyond that the newest spec waits and goes when an answer comes.
  */
+const MAX_IN_FLIGHT = 3;
+
 export class LiveClient {
   constructor({ onResult, onError, onState }) {
     this.onResult = onResult;
@@ -82,10 +88,11 @@ export class LiveClient {
     this.onState = onState || (() => {});
     this.ws = null;
     this.nextId = 1;
-    this.inFlight = null; // {id, text, sentAt}
+    this.inFlight = new Map(); // id -> {text, sentAt}, in the order sent
     this.pending = null; // spec text waiting to be sent
     this.lastSent = 0;
-    this.stats = { sent: 0, received: 0, dropped: 0, lastRoundTrip: null };
+    this.lastDelivered = 0;
+    this.stats = { sent: 0, received: 0, dropped: 0, superseded: 0, lastRoundTrip: null, roundTrips: [] };
     this.timer = null;
   }
 
@@ -106,8 +113,9 @@ export class LiveClient {
     ws.onclose = () => {
       if (this.ws !== ws) return;
       this.ws = null;
-      if (this.inFlight) this.pending = this.pending ?? this.inFlight.text;
-      this.inFlight = null;
+      const newest = [...this.inFlight.values()].pop();
+      if (newest) this.pending = this.pending ?? newest.text;
+      this.inFlight.clear();
       this.onState("closed");
       // a spec is still waiting: reconnect (the server may have restarted)
       if (this.pending !== null) setTimeout(() => this.pending !== null && !this.ws && this.connect(), 1000);
@@ -119,7 +127,7 @@ export class LiveClient {
   close() {
     const ws = this.ws;
     this.ws = null;
-    this.inFlight = null;
+    this.inFlight.clear();
     this.pending = null;
     clearTimeout(this.timer);
     if (ws) ws.close();
@@ -134,29 +142,28 @@ export class LiveClient {
   }
 
   get busy() {
-    return Boolean(this.inFlight || this.pending);
+    return Boolean(this.inFlight.size || this.pending);
   }
 
   flush() {
-    if (this.inFlight || this.pending === null || !this.connected) return;
+    if (this.pending === null || !this.connected || this.inFlight.size >= MAX_IN_FLIGHT) return;
     const text = this.pending;
     this.pending = null;
     const id = this.nextId++;
-    this.inFlight = { id, text, sentAt: performance.now() };
+    this.inFlight.set(id, { text, sentAt: performance.now() });
     this.lastSent = id;
     this.stats.sent++;
     this.ws.send(`{"id":${id},"spec":${text}}`);
-    // The server may drop a superseded request; never wait forever for it.
+    // never wait forever for an answer (the connection may hang)
     clearTimeout(this.timer);
-    this.timer = setTimeout(() => this.giveUp(id), 15000);
+    this.timer = setTimeout(() => this.giveUp(), 15000);
   }
 
-  giveUp(id) {
-    if (this.inFlight && this.inFlight.id === id) {
-      this.stats.dropped++;
-      this.inFlight = null;
-      this.flush();
-    }
+  giveUp() {
+    if (!this.inFlight.size) return;
+    this.stats.dropped += this.inFlight.size;
+    this.inFlight.clear();
+    this.flush();
   }
 
   receive(data) {
@@ -166,16 +173,24 @@ export class LiveClient {
     } catch {
       return;
     }
-    const flight = this.inFlight;
-    if (!flight || msg.id !== flight.id) {
+    const flight = this.inFlight.get(msg.id);
+    if (!flight) {
       this.stats.dropped++;
-      return; // an answer to an older request: never drawn
+      return; // not ours, or already settled: never drawn
     }
-    clearTimeout(this.timer);
-    this.inFlight = null;
+    // answers come in the order sent: the ones sent before this were superseded on the server
+    for (const id of [...this.inFlight.keys()]) {
+      if (id > msg.id) break;
+      if (id < msg.id) this.stats.superseded++;
+      this.inFlight.delete(id);
+    }
+    if (!this.inFlight.size) clearTimeout(this.timer);
     this.stats.received++;
     this.stats.lastRoundTrip = performance.now() - flight.sentAt;
-    if (msg.id === this.lastSent) {
+    this.stats.roundTrips.push(this.stats.lastRoundTrip);
+    if (this.stats.roundTrips.length > 200) this.stats.roundTrips.shift();
+    if (msg.id > this.lastDelivered) {
+      this.lastDelivered = msg.id;
       if (msg.error) this.onError(normalizeErrors(msg.error), flight.text);
       else if (msg.result) this.onResult(msg.result, flight.text);
     }

@@ -5,14 +5,17 @@
 
 import { esc, fmt, unitsOf } from "./util.js";
 import { jointById, loadFields, parseFieldPath } from "./spec.js";
-import { linkPreview, scaledDeformed, undeformedLine, undeformedSampler, momentColor, momentStops, maxMoment, niceStep } from "./geometry.js";
+import {
+  linkPreview, scaledDeformed, undeformedLine, undeformedSampler, momentColor, momentStops, maxMoment, niceStep,
+  stressColor, stressStops, maxStress,
+} from "./geometry.js";
 
 export const FORCE_PX = 60; // arrow length of the largest force
 
-const STYLE = `
+export const STYLE = `
 .bg{fill:#fff}
-.grid-minor{stroke:#eef1f5;stroke-width:1}
-.grid-major{stroke:#dde3ea;stroke-width:1}
+.grid-minor{stroke:#eef1f5;stroke-width:1;fill:none}
+.grid-major{stroke:#dde3ea;stroke-width:1;fill:none}
 .axis{stroke:#b8c2cc;stroke-width:1.2}
 .grid-label{font:10px sans-serif;fill:#8a96a3}
 .link-und{stroke:#9aa3ad;stroke-width:2.5;fill:none;stroke-linecap:round}
@@ -25,7 +28,8 @@ const STYLE = `
 .dist.follower{stroke:#8e44ad}
 .dist-head{fill:#2b7bb9}
 .joint-def.unstable{fill:#ef6c00}
-.band{stroke-width:9;stroke-linecap:round;opacity:.9}
+.band{stroke-width:9;stroke-linecap:round;stroke-linejoin:round;fill:none;opacity:.9}
+.unsafe-label{font:bold 11px sans-serif;fill:#b71c1c;paint-order:stroke;stroke:#fff;stroke-width:3px}
 .band.stale{opacity:.3}
 .sel{stroke:#1f77ff !important}
 .joint{fill:#fff;stroke:#333;stroke-width:1.6;cursor:move}
@@ -48,6 +52,12 @@ const STYLE = `
 .err-badge{fill:#d32f2f}
 .err-mark{font:bold 11px sans-serif;fill:#fff}
 .err-text{font:11px sans-serif;fill:#b71c1c;paint-order:stroke;stroke:#fff;stroke-width:3px}
+.select-box{fill:rgba(31,119,255,.08);stroke:#1f77ff;stroke-width:1;stroke-dasharray:4 3}
+.measure{stroke:#00796b;stroke-width:1.4;fill:none}
+.measure.def{stroke:#c2185b}
+.measure-label{font:11px sans-serif;fill:#00796b;stroke:#fff;stroke-width:3px;paint-order:stroke}
+.measure-label.def{fill:#c2185b}
+.measure-point{fill:#00796b}
 .rubber{stroke:#ff7f0e;stroke-width:1.5;stroke-dasharray:5 4;fill:none}
 .cursor{stroke:#ff7f0e;stroke-width:1}
 .legend-text{font:11px sans-serif;fill:#333}
@@ -72,7 +82,7 @@ export class View {
   toWorld(sx, sy) {
     return [this.ox + (sx - this.w / 2) / this.k, this.oy - (sy - this.h / 2) / this.k];
   }
-  fit(b, margin = 80) {
+  fit(b, margin = Math.min(80, Math.max(24, Math.min(this.w, this.h) * 0.12))) {
     if (!b) return;
     const bw = Math.max(b.xmax - b.xmin, 1e-9), bh = Math.max(b.ymax - b.ymin, 1e-9);
     const kx = (this.w - 2 * margin) / bw, ky = (this.h - 2 * margin) / bh;
@@ -87,20 +97,21 @@ export class View {
 const pt = (p) => `${p[0].toFixed(1)},${p[1].toFixed(1)}`;
 const poly = (view, pts) => pts.map((p) => pt(view.toScreen(p[0], p[1]))).join(" ");
 
+/** The background and the grid of a view (its own layer on the canvas). */
+export function gridMarkup(view, units) {
+  return `<rect class="bg" width="${view.w}" height="${view.h}"/><g class="grid">${grid(view, units)}</g>`;
+}
+
 function grid(view, units) {
   const step = niceStep(view.k, 16);
   const major = step * 5;
   const [x0, y1] = view.toWorld(0, 0), [x1, y0] = view.toWorld(view.w, view.h);
   const out = [];
-  const lines = (s, cls) => {
-    for (let x = Math.ceil(x0 / s) * s; x <= x1; x += s) {
-      const [sx] = view.toScreen(x, 0);
-      out.push(`<line class="${cls}" x1="${sx.toFixed(1)}" y1="0" x2="${sx.toFixed(1)}" y2="${view.h}"/>`);
-    }
-    for (let y = Math.ceil(y0 / s) * s; y <= y1; y += s) {
-      const [, sy] = view.toScreen(0, y);
-      out.push(`<line class="${cls}" x1="0" y1="${sy.toFixed(1)}" x2="${view.w}" y2="${sy.toFixed(1)}"/>`);
-    }
+  const lines = (s, cls) => { // one path per kind of grid line (a live drag redraws the grid every frame)
+    const d = [];
+    for (let x = Math.ceil(x0 / s) * s; x <= x1; x += s) d.push(`M${view.toScreen(x, 0)[0].toFixed(1)} 0V${view.h}`);
+    for (let y = Math.ceil(y0 / s) * s; y <= y1; y += s) d.push(`M0 ${view.toScreen(0, y)[1].toFixed(1)}H${view.w}`);
+    if (d.length) out.push(`<path class="${cls}" d="${d.join("")}"/>`);
   };
   if (step * view.k >= 6) lines(step, "grid-minor");
   lines(major, "grid-major");
@@ -258,19 +269,23 @@ function lineLoadGlyph(view, link, pts, units, weighted) {
     <text class="load-label" x="${(mid[0] + 8).toFixed(1)}" y="${(mid[1] + 26).toFixed(1)}">${esc(labels.join(", "))} ${esc(units.force)}/${esc(units.length)}</text></g>`;
 }
 
-function legend(view, mmax, units, scale, banner) {
+/** The colour legend of the band: {field: "M"|"stress", max} or null; the deformation scale; the banner. */
+function legend(view, band, units, scale, banner) {
   const x = view.w - 190, y = 22;
   let out = "";
-  if (mmax > 0) {
-    const stops = momentStops().map((s) => `<stop offset="${s.offset}" stop-color="${s.color}"/>`).join("");
-    out += `<g class="legend" data-testid="legend">
+  if (band) {
+    const isM = band.field === "M";
+    const stops = (isM ? momentStops() : stressStops()).map((s) => `<stop offset="${s.offset}" stop-color="${s.color}"/>`).join("");
+    const title = isM ? `bending moment M [${units.moment}]` : `fibre stress σ [${units.modulus}]`;
+    const ends = isM ? [fmt(-band.max, 3), "0", fmt(band.max, 3)] : ["0", fmt(band.max / 2, 3), fmt(band.max, 3)];
+    out += `<g class="legend" data-testid="legend" data-field="${band.field}">
     <defs><linearGradient id="mgrad" x1="0" x2="1" y1="0" y2="0">${stops}</linearGradient></defs>
     <rect class="legend-box" x="${x - 10}" y="${y - 4}" width="188" height="58" rx="4"/>
-    <text class="legend-text" x="${x}" y="${y + 10}">bending moment M [${esc(units.moment)}]</text>
+    <text class="legend-text" x="${x}" y="${y + 10}">${esc(title)}</text>
     <rect x="${x}" y="${y + 16}" width="168" height="10" fill="url(#mgrad)"/>
-    <text class="legend-text" x="${x}" y="${y + 38}">${fmt(-mmax, 3)}</text>
-    <text class="legend-text" x="${x + 84}" y="${y + 38}" text-anchor="middle">0</text>
-    <text class="legend-text" x="${x + 168}" y="${y + 38}" text-anchor="end">${fmt(mmax, 3)}</text>
+    <text class="legend-text" x="${x}" y="${y + 38}">${ends[0]}</text>
+    <text class="legend-text" x="${x + 84}" y="${y + 38}" text-anchor="middle">${ends[1]}</text>
+    <text class="legend-text" x="${x + 168}" y="${y + 38}" text-anchor="end">${ends[2]}</text>
     <text class="legend-text" x="${x}" y="${y + 51}" data-testid="scale-label">deformation scale ×${fmt(scale, 4)}</text></g>`;
   } else {
     out += `<text class="legend-text" x="${view.w - 12}" y="${y + 10}" text-anchor="end" data-testid="scale-label">deformation scale ×${fmt(scale, 4)}</text>`;
@@ -279,9 +294,95 @@ function legend(view, mmax, units, scale, banner) {
   return out;
 }
 
-function errorMarks(view, spec, errors, loadAnchor) {
+/**
+ * The colour band along the deformed links as few polylines as possible: consecutive segments of one
+ * quantized colour are one polyline (a live drag redraws hundreds of samples per link).
+ */
+function bandMarkup(view, deformed, values, colorOf, state) {
   const out = [];
-  const seen = new Map();
+  const LEVELS = 48;
+  deformed.forEach((pts, li) => {
+    const vals = values[li];
+    if (!vals) return;
+    let run = null, runColor = null;
+    const flush = () => {
+      if (run && run.length > 1) out.push(`<polyline class="band ${state}" stroke="${runColor}" points="${run.join(" ")}"/>`);
+    };
+    for (let k = 0; k < pts.length - 1; k++) {
+      const v0 = vals[k], v1 = vals[k + 1];
+      if (v0 == null || v1 == null) {
+        flush();
+        run = null;
+        continue;
+      }
+      const col = colorOf(Math.round(((v0 + v1) / 2) * LEVELS) / LEVELS);
+      const a = pt(view.toScreen(pts[k][0], pts[k][1])), b = pt(view.toScreen(pts[k + 1][0], pts[k + 1][1]));
+      if (run && col === runColor) run.push(b);
+      else {
+        flush();
+        run = [a, b];
+        runColor = col;
+      }
+    }
+    flush();
+  });
+  return out.join("");
+}
+
+/** The readout of a measurement (also shown in the tool bar): distance and angle, undeformed and deformed. */
+export function measureText(m, units) {
+  if (!m || !m.und) return m && m.a ? "click the second point" : "click two points (joints snap)";
+  const u = units.length;
+  const line = (g) => `${fmt(g.d, 5)} ${u} at ${fmt(g.angle, 4)}°`;
+  let text = `undeformed ${line(m.und)} (Δx ${fmt(m.und.dx, 5)}, Δy ${fmt(m.und.dy, 5)})`;
+  if (m.def) text += ` · deformed ${line(m.def)} (change ${fmt(m.def.d - m.und.d, 4)} ${u})${m.current ? "" : " (outdated result)"}`;
+  return text;
+}
+
+function dimension(view, p, q, cls, label, testid, side) {
+  const a = view.toScreen(p[0], p[1]), b = view.toScreen(q[0], q[1]);
+  const d = Math.hypot(b[0] - a[0], b[1] - a[1]) || 1;
+  const n = [-(b[1] - a[1]) / d, (b[0] - a[0]) / d];
+  const tick = (c) => `<line class="${cls}" x1="${(c[0] - 6 * n[0]).toFixed(1)}" y1="${(c[1] - 6 * n[1]).toFixed(1)}" x2="${(c[0] + 6 * n[0]).toFixed(1)}" y2="${(c[1] + 6 * n[1]).toFixed(1)}"/>`;
+  const mx = (a[0] + b[0]) / 2 + side * 16 * n[0], my = (a[1] + b[1]) / 2 + side * 16 * n[1];
+  const x = Math.min(Math.max(mx, 4), view.w - 4), y = Math.min(Math.max(my, 12), view.h - 4);
+  const anchor = x > view.w - 160 ? "end" : x < 160 ? "start" : "middle";
+  return `<g class="dimension" data-testid="${testid}"><line class="${cls}" x1="${a[0].toFixed(1)}" y1="${a[1].toFixed(1)}" x2="${b[0].toFixed(1)}" y2="${b[1].toFixed(1)}"/>${tick(a)}${tick(b)}
+    <text class="measure-label ${cls}" x="${x.toFixed(1)}" y="${y.toFixed(1)}" text-anchor="${anchor}">${esc(label)}</text></g>`;
+}
+
+function measureMarks(view, m, units) {
+  const out = [];
+  const dot = (p) => {
+    const [x, y] = view.toScreen(p[0], p[1]);
+    return `<circle class="measure-point" cx="${x.toFixed(1)}" cy="${y.toFixed(1)}" r="3.5"/>`;
+  };
+  out.push(dot(m.a.world));
+  if (m.b) {
+    out.push(dot(m.b.world));
+    out.push(dimension(view, m.a.world, m.b.world, "measure", `${fmt(m.und.d, 5)} ${units.length}, ${fmt(m.und.angle, 4)}°`, "measure-undeformed", -1));
+    if (m.def) {
+      out.push(dimension(view, m.defDrawn[0], m.defDrawn[1], "measure def", `deformed ${fmt(m.def.d, 5)} ${units.length}, ${fmt(m.def.angle, 4)}°`, "measure-deformed", 1));
+    }
+  }
+  return out.join("");
+}
+
+const ERR_CHAR_PX = 6.4; // generous average advance of the 11px label font: boxes never under-estimate
+const ERR_ROW_PX = 16;
+
+/** Axis-aligned boxes [x0, y0, x1, y1] overlap. */
+const overlaps = (a, b) => a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3];
+
+/**
+ * Error labels next to the items they name, laid out so that no two overlap and every label stays
+ * inside the canvas: each wants to sit just below its item; when that spot is taken it moves down
+ * (then up) a row at a time, and it is shifted left and shortened to fit the canvas' width.
+ */
+function errorMarks(view, spec, errors, loadAnchor, avoid = []) {
+  const out = [];
+  const placed = [...avoid];
+  const maxChars = Math.max(8, Math.floor((view.w - 8 - 22) / ERR_CHAR_PX));
   for (const e of errors) {
     const p = parseFieldPath(e.field);
     let at = null;
@@ -293,14 +394,27 @@ function errorMarks(view, spec, errors, loadAnchor) {
     if (p.kind === "load" && spec.loads[p.index]) at = loadAnchor(p.index);
     if (!at) continue;
     const key = `${p.kind}-${p.index}`;
-    const n = seen.get(key) || 0;
-    seen.set(key, n + 1);
-    const msg = e.message.length > 70 ? `${e.message.slice(0, 67)}…` : e.message;
-    const yy = at[1] + 18 + n * 14;
+    const limit = Math.min(70, maxChars);
+    let label = `${p.field || p.kind}: ${e.message}`;
+    if (label.length > limit) label = `${label.slice(0, limit - 1)}…`;
+    const w = 22 + label.length * ERR_CHAR_PX;
+    // the box holds the badge (at x .. x + 14) and the text (from x + 17); y is the text's baseline
+    const x = Math.min(Math.max(4, at[0]), view.w - 4 - w);
+    const box = (y) => [x, y - 12, x + w, y + 4];
+    const fits = (y) => y - 12 >= 2 && y + 4 <= view.h - 2 && !placed.some((b) => overlaps(b, box(y)));
+    const y0 = Math.min(Math.max(at[1] + 18, 14), view.h - 6);
+    let y = null;
+    for (let k = 0; k < 200 && y === null; k++) {
+      for (const cand of [y0 + k * ERR_ROW_PX, y0 - k * ERR_ROW_PX]) {
+        if (y === null && fits(cand)) y = cand;
+      }
+    }
+    if (y === null) y = y0; // no free row left in the canvas: overlap rather than drop the message
+    placed.push(box(y));
     out.push(`<g class="canvas-error" data-testid="canvas-error-${key}"><title>${esc(`${e.field}: ${e.message}`)}</title>
-      <circle class="err-badge" cx="${(at[0] + 8).toFixed(1)}" cy="${(yy - 4).toFixed(1)}" r="6"/>
-      <text class="err-mark" x="${(at[0] + 8).toFixed(1)}" y="${yy.toFixed(1)}" text-anchor="middle">!</text>
-      <text class="err-text" x="${(at[0] + 17).toFixed(1)}" y="${yy.toFixed(1)}">${esc(`${p.field || p.kind}: ${msg}`)}</text></g>`);
+      <circle class="err-badge" cx="${(x + 7).toFixed(1)}" cy="${(y - 4).toFixed(1)}" r="6"/>
+      <text class="err-mark" x="${(x + 7).toFixed(1)}" y="${y.toFixed(1)}" text-anchor="middle">!</text>
+      <text class="err-text" x="${(x + 17).toFixed(1)}" y="${y.toFixed(1)}">${esc(label)}</text></g>`);
   }
   return out.join("");
 }
@@ -312,9 +426,11 @@ function errorMarks(view, spec, errors, loadAnchor) {
 export function renderSVG(scene) {
   const { spec, view, selection, errors = [], shown, scale = 1 } = scene;
   const units = unitsOf(spec);
-  const isSel = (kind, i) => selection && selection.kind === kind && selection.index === i;
-  const out = [`<style>${STYLE}</style>`, `<rect class="bg" width="${view.w}" height="${view.h}"/>`];
-  out.push(`<g class="grid">${grid(view, units)}</g>`);
+  const isSel = scene.selected || ((kind, i) => selection && selection.kind === kind && selection.index === i);
+  // the canvas keeps one <style> element (scene.styled): re-parsing the sheet every frame costs a style recalc
+  const out = [scene.styled ? "" : `<style>${STYLE}</style>`, scene.gridLayer ? "" : `<rect class="bg" width="${view.w}" height="${view.h}"/>`];
+  // the canvas draws the grid in a layer of its own, redrawn only when the view changes (scene.gridLayer)
+  if (!scene.gridLayer) out.push(`<g class="grid">${grid(view, units)}</g>`);
 
   const resultLinks = new Map();
   if (shown) for (const l of shown.result.links) resultLinks.set(l.id, l);
@@ -337,28 +453,35 @@ export function renderSVG(scene) {
     if (link.line_load || weighted) out.push(lineLoadGlyph(view, link, pts, units, weighted));
   });
 
-  // deformed shape: moment band, red centre line, deformed joints
-  let mmax = 0;
+  // deformed shape: colour band (bending moment, or fibre stress where the result has it), red centre
+  // line, deformed joints, links that yield (safety factor below 1)
+  let band = null;
   if (shown) {
     const r = shown.result;
     // while a live solve is on its way the last answer is drawn solid (the status says "solving")
     const unstable = !shown.failed && r.stability != null && !r.stability.stable;
     const state = (shown.failed ? "failed" : shown.current || scene.busy ? "" : "stale") + (unstable ? " unstable" : "");
-    mmax = shown.failed ? 0 : maxMoment(r);
     const deformed = r.links.map((l) => scaledDeformed(l, scale, undeformedSampler(l, fine.get(l.id))));
-    if (scene.band && !shown.failed && mmax > 0) {
-      const segs = [];
-      for (const pts of deformed) {
-        for (let k = 0; k < pts.length - 1; k++) {
-          const a = view.toScreen(pts[k][0], pts[k][1]), b = view.toScreen(pts[k + 1][0], pts[k + 1][1]);
-          const col = momentColor((pts[k][2] + pts[k + 1][2]) / 2 / mmax);
-          segs.push(`<line class="band ${state}" stroke="${col}" x1="${a[0].toFixed(1)}" y1="${a[1].toFixed(1)}" x2="${b[0].toFixed(1)}" y2="${b[1].toFixed(1)}"/>`);
-        }
+    const mode = scene.band === true || scene.band === undefined ? "auto" : scene.band || "none";
+    const smax = maxStress(r);
+    const field = shown.failed || mode === "none" ? null : mode === "M" || (mode === "auto" && !(smax > 0)) ? "M" : smax > 0 ? "stress" : "M";
+    if (field === "M") {
+      const mmax = maxMoment(r);
+      if (mmax > 0) {
+        band = { field, max: mmax };
+        out.push(`<g class="bands">${bandMarkup(view, deformed, r.links.map((l) => l.samples.M.map((v) => v / mmax)), momentColor, state)}</g>`);
       }
-      out.push(`<g class="bands">${segs.join("")}</g>`);
+    } else if (field === "stress") {
+      band = { field, max: smax };
+      out.push(`<g class="bands" data-testid="stress-bands">${bandMarkup(view, deformed, r.links.map((l) => (l.samples.stress ? l.samples.stress.map((v) => (v == null ? null : v / smax)) : null)), stressColor, state)}</g>`);
     }
     r.links.forEach((l, i) => {
       out.push(`<polyline class="link-def ${state}" data-testid="deformed-${esc(l.id)}" points="${poly(view, deformed[i])}"/>`);
+      if (!shown.failed && l.safety_factor != null && l.safety_factor < 1 && deformed[i].length) {
+        const m = deformed[i][Math.floor(deformed[i].length / 2)];
+        const [x, y] = view.toScreen(m[0], m[1]);
+        out.push(`<text class="unsafe-label" data-testid="unsafe-${esc(l.id)}" x="${(x + 8).toFixed(1)}" y="${(y - 8).toFixed(1)}">${esc(l.id)} yields: safety ${fmt(l.safety_factor, 3)}</text>`);
+      }
     });
     for (const j of r.joints) {
       const [x, y] = view.toScreen(j.x - j.dx + scale * j.dx, j.y - j.dy + scale * j.dy);
@@ -395,13 +518,16 @@ export function renderSVG(scene) {
     out.push(`<text class="label" x="${(x + 6).toFixed(1)}" y="${(y + 14).toFixed(1)}" fill="#555">${esc(link.id)}</text>`);
   });
 
+  if (scene.box) {
+    const [[ax, ay], [bx, by]] = scene.box;
+    out.push(`<rect class="select-box" data-testid="select-box" x="${Math.min(ax, bx).toFixed(1)}" y="${Math.min(ay, by).toFixed(1)}" width="${Math.abs(bx - ax).toFixed(1)}" height="${Math.abs(by - ay).toFixed(1)}"/>`);
+  }
+  if (scene.measure) out.push(measureMarks(view, scene.measure, units));
   if (scene.rubber) out.push(`<line class="rubber" x1="${scene.rubber[0][0]}" y1="${scene.rubber[0][1]}" x2="${scene.rubber[1][0]}" y2="${scene.rubber[1][1]}"/>`);
   if (scene.cursor) {
     const [cx, cy] = scene.cursor;
     out.push(`<g class="cursor-mark"><line class="cursor" x1="${cx - 7}" y1="${cy}" x2="${cx + 7}" y2="${cy}"/><line class="cursor" x1="${cx}" y1="${cy - 7}" x2="${cx}" y2="${cy + 7}"/></g>`);
   }
-  out.push(errorMarks(view, spec, errors, (i) => anchors[i]));
-
   let banner = null;
   if (shown && shown.failed) banner = { cls: "failed", text: `Solve failed: ${shown.result.message} — grey shape is not an equilibrium` };
   else if (shown && !shown.current && !scene.busy) banner = { cls: "stale", text: "Edited since the last solve: dashed shape is outdated" };
@@ -411,6 +537,10 @@ export function renderSVG(scene) {
       : `Unstable equilibrium (${st.negative_modes} negative mode${st.negative_modes === 1 ? "" : "s"}): the structure would not stay here` };
   }
   else if (!shown && errors.length) banner = { cls: "failed", text: `The spec has ${errors.length} error${errors.length > 1 ? "s" : ""}: no solution shown` };
-  out.push(legend(view, mmax, units, scale, banner));
+  // the error labels keep clear of the banner (top left) and the legend (top right)
+  const avoid = [[view.w - 200, 0, view.w, band ? 80 : 36]];
+  if (banner) avoid.push([0, 0, 20 + banner.text.length * 7.8, 30]);
+  out.push(errorMarks(view, spec, errors, (i) => anchors[i], avoid));
+  out.push(legend(view, band, units, scale, banner));
   return out.join("");
 }

@@ -2,6 +2,7 @@
 
 import { download } from "./util.js";
 import { resultCSV } from "./results.js";
+import { dxfText } from "./dxf.js";
 
 const safeName = (name) => String(name || "mechanism").replace(/[^A-Za-z0-9_.-]+/g, "_");
 
@@ -63,4 +64,9 @@ export function pngBlob(svg, scale = 2) {
 
 export async function exportPNG(svg, spec) {
   download(`${safeName(spec.name)}.png`, await pngBlob(svg));
+}
+
+/** The undeformed and deformed outline (with the section thickness) as DXF, for cutting. */
+export function exportDXF(result, spec) {
+  download(`${safeName(spec.name)}.dxf`, dxfText(spec, result), "application/dxf");
 }

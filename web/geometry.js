@@ -243,3 +243,34 @@ export function niceStep(k, minPx = 40) {
   for (const m of [1, 2, 5, 10]) if (m * p >= raw) return m * p;
   return 10 * p;
 }
+
+// ---- stress colour map: sequential light yellow (0) - orange - dark red (the largest stress) ----
+const STRESS_STOPS = [
+  [0, [255, 255, 178]],
+  [0.35, [254, 178, 76]],
+  [0.7, [240, 59, 32]],
+  [1, [128, 0, 38]],
+];
+
+/** Colour for t in [0, 1] (stress over the largest stress shown). */
+export function stressColor(t) {
+  const v = Math.max(0, Math.min(1, Number.isFinite(t) ? t : 0));
+  for (let i = 0; i < STRESS_STOPS.length - 1; i++) {
+    const [t0, c0] = STRESS_STOPS[i], [t1, c1] = STRESS_STOPS[i + 1];
+    if (v <= t1) {
+      const f = (v - t0) / (t1 - t0);
+      const c = c0.map((ch, j) => Math.round(ch + f * (c1[j] - ch)));
+      return `rgb(${c[0]},${c[1]},${c[2]})`;
+    }
+  }
+  return "rgb(128,0,38)";
+}
+
+export const stressStops = () => STRESS_STOPS.map(([t]) => ({ offset: t, color: stressColor(t) }));
+
+/** Largest sampled fibre stress over all links of a result (0 when no link has samples.stress). */
+export function maxStress(result) {
+  let m = 0;
+  for (const l of result.links) for (const v of l.samples.stress || []) if (v != null && v > m) m = v;
+  return m;
+}

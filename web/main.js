@@ -1,20 +1,25 @@
 // Entry point: wires the store, canvas, panels, solver calls, keyboard and files together.
 
-import { $, $$, fmt, unitsOf, parseNum, rerender } from "./util.js";
+import { $, $$, fmt, unitsOf, parseNum, rerender, isDirty } from "./util.js";
 import { Store } from "./state.js";
 import { api, ApiError, LiveClient } from "./api.js";
 import { Canvas, isTyping } from "./canvas.js";
+import { measureText } from "./draw.js";
 import { Tools, TOOLS } from "./tools.js";
-import { renderOutline, renderProperties, deleteSelection } from "./panels.js";
+import { renderOutline, renderProperties, deleteSelection, setMaterials } from "./panels.js";
 import { renderStatus, renderResultTables, selectionResultRows } from "./results.js";
 import { SweepPanel } from "./sweep.js";
-import { saveSpec, readSpecFile, exportCSV, exportSVG, exportPNG } from "./export.js";
-import { emptySpec, nextId } from "./spec.js";
+import { renderParams } from "./params.js";
+import { saveSpec, readSpecFile, exportCSV, exportSVG, exportPNG, exportDXF, svgText } from "./export.js";
+import { emptySpec, nextId, copyItems, pasteItems } from "./spec.js";
+import { niceStep } from "./geometry.js";
+import { unitFactors } from "./units.js";
+import { shareURL, specFromHash } from "./share.js";
 
 const DEFAULT_EXAMPLE = "ch5_ex2_sixbar";
 
 const store = new Store();
-const display = { scale: 1, band: true, sweepFrame: null, liveState: null, sideTab: "edit" };
+const display = { scale: 1, band: "auto", sweepFrame: null, liveState: null, sideTab: "edit" };
 let solveSeq = 0;
 let pendingSolves = 0;
 
@@ -25,11 +30,16 @@ const canvas = new Canvas($("#canvas"), store, {
     errors: store.answer.kind === "errors" ? store.answer.errors : [],
     shown: display.sweepFrame
       ? { result: display.sweepFrame, current: true, failed: display.sweepFrame.status !== "converged" }
-      : store.shownResult(),
+      : store.drawableResult(),
     scale: display.scale,
     band: display.band,
     busy: isBusy(),
   }),
+  onMeasure: (m) => {
+    tools.measureText = measureText(m, unitsOf(store.spec));
+    const el = $("[data-testid=measure-readout]");
+    if (el && el.textContent !== tools.measureText) el.textContent = tools.measureText;
+  },
   onCursor: (x, y) => {
     $("[data-testid=cursor]").textContent = `(${fmt(x, 5)}, ${fmt(y, 5)}) ${unitsOf(store.spec).length}`;
   },
@@ -40,7 +50,7 @@ const live = new LiveClient({
   onError: (errors, text) => store.setErrors(errors, text),
   onState: (state) => {
     display.liveState = state;
-    renderStatusNow();
+    statusSoon();
   },
 });
 
@@ -49,6 +59,10 @@ const sweep = new SweepPanel($("#sweep"), store, {
     display.sweepFrame = result;
     canvas.render();
     renderStatusNow();
+  },
+  frameSVG: () => {
+    canvas.renderNow();
+    return svgText($("#canvas"));
   },
 });
 
@@ -93,14 +107,25 @@ function renderStatusNow() {
   const liveText = liveOn()
     ? `${display.liveState ?? "…"} · ${s.received} solves${s.lastRoundTrip != null ? `, last round trip ${fmt(s.lastRoundTrip, 3)} ms` : ""}`
     : null;
-  renderStatus($("#status"), store, { busy: isBusy(), liveState: liveText, sweepFrame: display.sweepFrame ? sweep.shown + 1 : null });
+  renderStatus($("#status"), store, { busy: isBusy(), liveState: liveText, frame: display.sweepFrame ? sweep.frameInfo() : null });
   $("[data-testid=undo]").disabled = store.undoStack.length === 0;
   $("[data-testid=redo]").disabled = store.redoStack.length === 0;
   renderTipReadout();
 }
 
+// during a drag the status follows at most 10 times a second (each rebuild costs a layout)
+let statusTimer = 0;
+function statusSoon() {
+  if (!store.drag) return renderStatusNow();
+  if (!statusTimer) statusTimer = setTimeout(() => {
+    statusTimer = 0;
+    renderStatusNow();
+  }, 100);
+  return null;
+}
+
 function renderTipReadout() {
-  const shown = store.shownResult();
+  const shown = display.sweepFrame ? { result: display.sweepFrame, current: true } : store.shownResult();
   const el = $("[data-testid=tip-readout]");
   if (!shown) {
     el.textContent = "";
@@ -120,9 +145,10 @@ function renderTipReadout() {
 
 function renderPanels() {
   const errors = store.answer.kind === "errors" ? store.answer.errors : [];
-  renderOutline($("#outline"), store, errors);
+  rerender($("#outline"), () => renderOutline($("#outline"), store, errors));
   rerender($("#properties"), () => renderProperties($("#properties"), store, errors, (kind, index) => selectionResultRows(store, kind, index)));
   renderResultTables($("#result-tables"), store);
+  if (display.sideTab === "params") rerender($("#params"), () => renderParams($("#params"), store, errors));
   $("[data-testid=coord-unit]").textContent = unitsOf(store.spec).length;
   renderStatusNow();
 }
@@ -149,22 +175,53 @@ function refreshTools() {
   canvas.render();
 }
 
+// Selecting an item shows its properties: from the Results, Sweep or GCM tab the side panel turns to
+// Properties (the parameter table stays, it shows every item and marks the selected one).
+let lastSelection = null;
+function followSelection() {
+  const sel = store.selection;
+  const key = sel ? `${sel.kind}-${sel.index}` : null;
+  if (key && key !== lastSelection && ["results", "sweep", "table"].includes(display.sideTab)) showSide("edit");
+  lastSelection = key;
+}
+
+// A change of units converts the spec (panels.js); the view scales with it so the picture stays put.
+let viewUnits = { length: "m", force: "N" };
+function followUnits() {
+  const u = unitsOf(store.spec);
+  if (u.length !== viewUnits.length) {
+    const k = unitFactors(viewUnits, u)?.("length");
+    if (k) {
+      canvas.view.k /= k;
+      canvas.view.ox *= k;
+      canvas.view.oy *= k;
+    }
+  }
+  viewUnits = { length: u.length, force: u.force };
+}
+
 store.on("change", (ev) => {
+  followSelection();
+  followUnits();
   // A drag re-renders the panels only when it ends; the canvas every frame.
   if (!ev.preview) renderAll();
   else {
-    renderStatusNow();
+    statusSoon();
     canvas.render();
   }
   sweep.specChanged();
   if (liveOn()) live.request(store.specText());
 });
 store.on("select", () => {
+  followSelection();
   renderPanels();
   canvas.render();
 });
 store.on("answer", () => {
-  renderPanels();
+  // during a drag (live mode) only the canvas and the status follow each answer; the outline, the
+  // property panel and the tables are rebuilt when the drag ends (they cost more than the drawing)
+  if (store.drag) statusSoon();
+  else renderPanels();
   canvas.render();
 });
 
@@ -175,6 +232,7 @@ async function loadExample(name, { solveAfter = true } = {}) {
     const spec = await api.example(name);
     store.load(spec, `load example ${name}`);
     store.answer = { kind: "none" };
+    tools.setTool("select");
     canvas.fit();
     renderAll();
     if (solveAfter && !liveOn()) {
@@ -203,6 +261,50 @@ async function initExamples() {
   }
 }
 
+// ---------------------------------------------------------------- shareable links
+
+/** "Copy link": the page's URL with the spec in its hash, to the clipboard (and shown, to copy by hand). */
+async function copyLink() {
+  const url = await shareURL(store.spec);
+  history.replaceState(null, "", url); // the address bar holds the link too
+  shownHash = location.hash;
+  const field = $("[data-testid=share-url]"), msg = $("[data-testid=share-message]");
+  field.value = url;
+  let copied = false;
+  try {
+    await navigator.clipboard.writeText(url);
+    copied = true;
+  } catch {
+    /* no clipboard permission: the field below holds it */
+  }
+  msg.textContent = `${copied ? "Copied to the clipboard. " : ""}Anyone opening this link sees this mechanism (${url.length} characters; the spec is in the link, nothing is stored on the server).`;
+  $("#share-dialog").showModal();
+  field.select();
+}
+
+let shownHash = "";
+/** Open the spec in the location's hash (a shared link): true when opened, null without one, false when unreadable. */
+async function openFromHash() {
+  if (location.hash === shownHash) return null;
+  shownHash = location.hash;
+  let spec;
+  try {
+    spec = await specFromHash(location.hash);
+  } catch (err) {
+    store.setErrors([{ field: "", message: `the link's spec cannot be read: ${err.message}` }], store.specText());
+    return false;
+  }
+  if (!spec) return null;
+  store.load(spec, "open link");
+  store.answer = { kind: "none" };
+  tools.setTool("select");
+  canvas.fit();
+  renderAll();
+  if (!liveOn()) await solve();
+  canvas.fit();
+  return true;
+}
+
 // ---------------------------------------------------------------- controls
 
 function bindControls() {
@@ -217,10 +319,10 @@ function bindControls() {
     e.target.classList.toggle("invalid", !(v > 0 || v === 0));
     if (v === null || Number.isNaN(v)) return;
     display.scale = v;
-    canvas.render();
+    canvas.fit(); // the drawn shape changes size: fit it again
   });
   $("[data-testid=band]").addEventListener("change", (e) => {
-    display.band = e.target.checked;
+    display.band = e.target.value;
     canvas.render();
   });
   $("[data-testid=new]").addEventListener("click", () => {
@@ -236,6 +338,8 @@ function bindControls() {
     e.target.value = "";
   });
   $("[data-testid=save]").addEventListener("click", () => saveSpec(store.spec));
+  $("[data-testid=share]").addEventListener("click", copyLink);
+  window.addEventListener("hashchange", () => openFromHash());
   $("[data-testid=open]").addEventListener("click", () => $("[data-testid=file-input]").click());
   $("[data-testid=file-input]").addEventListener("change", async (e) => {
     const file = e.target.files[0];
@@ -243,6 +347,7 @@ function bindControls() {
     if (!file) return;
     try {
       store.load(await readSpecFile(file), `open ${file.name}`);
+      tools.setTool("select");
       canvas.fit();
       if (!liveOn()) await solve();
     } catch (err) {
@@ -252,6 +357,11 @@ function bindControls() {
   $("[data-testid=export-csv]").addEventListener("click", () => {
     const shown = store.shownResult();
     if (shown) exportCSV(shown.result, store.spec);
+  });
+  $("[data-testid=export-dxf]").addEventListener("click", () => {
+    const shown = store.drawableResult();
+    if (shown) exportDXF(shown.result, store.spec);
+    else store.setErrors([{ field: "", message: "solve first: the DXF outline comes from the result's shapes" }], store.specText());
   });
   $("[data-testid=export-svg]").addEventListener("click", () => exportSVG($("#canvas"), store.spec));
   $("[data-testid=export-png]").addEventListener("click", () => exportPNG($("#canvas"), store.spec));
@@ -308,6 +418,7 @@ function showSide(tab) {
   for (const b of $$("[data-side]")) b.classList.toggle("active", b.dataset.side === tab);
   for (const p of $$("[data-side-panel]")) p.hidden = p.dataset.sidePanel !== tab;
   if (tab === "sweep") sweep.render();
+  if (tab === "params") renderPanels();
   if (tab === "table") refreshTable();
 }
 
@@ -330,17 +441,82 @@ async function refreshTable() {
 
 // ---------------------------------------------------------------- keyboard
 
+// ---------------------------------------------------------------- copy and paste
+
+const clip = { fragment: null, pastes: 0 };
+
+const allItems = () => [
+  ...store.spec.joints.map((_, index) => ({ kind: "joint", index })),
+  ...store.spec.links.map((_, index) => ({ kind: "link", index })),
+  ...store.spec.loads.map((_, index) => ({ kind: "load", index })),
+];
+
+/** Ctrl+C (Ctrl+X cuts): the selected items, links with their end joints. */
+function copySelection(cut = false) {
+  const items = store.selectedItems();
+  if (!items.length) return false;
+  clip.fragment = copyItems(store.spec, items);
+  clip.pastes = 0;
+  try {
+    navigator.clipboard?.writeText(JSON.stringify(clip.fragment)).catch(() => {});
+  } catch {
+    /* the system clipboard is optional: paste uses the editor's own */
+  }
+  if (cut) deleteSelection(store);
+  return true;
+}
+
+/** Ctrl+V: a copy with fresh ids, moved down-right by two grid steps per paste; the pasted items are selected. */
+function paste() {
+  if (!clip.fragment) return false;
+  clip.pastes++;
+  const step = 2 * niceStep(canvas.view.k, 16) * clip.pastes;
+  let items = [];
+  store.edit("paste", (spec) => {
+    items = pasteItems(spec, clip.fragment, [step, -step]);
+    return items.length > 0;
+  });
+  if (items.length) store.selectMany(items);
+  return items.length > 0;
+}
+
+/**
+ * Ctrl+Z / Ctrl+Shift+Z (Ctrl+Y) while a field has the focus. Undo: typing not yet committed is
+ * committed (as Enter would) and that edit undone, so the field shows its previous value again and
+ * Ctrl+Shift+Z re-applies what was typed; typing that is not a valid value is just discarded; a field
+ * with nothing typed undoes the mechanism's last edit. Redo: typing is committed (that is the redo);
+ * otherwise the last undone edit comes back. The focus stays in the field.
+ */
+function undoInField(el, redo) {
+  if (!isDirty(el)) return redo ? store.redo() : store.undo();
+  const before = store.undoStack.length;
+  el.dispatchEvent(new Event("change", { bubbles: true }));
+  if (store.undoStack.length > before) return redo ? true : store.undo();
+  if (redo) return false;
+  el.value = el.defaultValue; // nothing was committed (not a valid value, or a tool option)
+  el.classList.remove("invalid");
+  el.dispatchEvent(new Event("change", { bubbles: true }));
+  return true;
+}
+
 function onKey(e) {
   const mod = e.ctrlKey || e.metaKey;
-  if (mod && e.key.toLowerCase() === "z" && !isTyping(e)) {
+  const key = e.key.toLowerCase();
+  if (mod && !e.altKey && (key === "z" || key === "y")) {
     e.preventDefault();
-    if (e.shiftKey) store.redo();
+    const redo = key === "y" || e.shiftKey;
+    if (isTyping(e)) undoInField(e.target, redo);
+    else if (redo) store.redo();
     else store.undo();
     return;
   }
-  if (mod && e.key.toLowerCase() === "y" && !isTyping(e)) {
+  // copy, cut, paste, select all of the mechanism's items; text selected on the page copies as text
+  const textSelected = () => (document.getSelection()?.toString() ?? "") !== "";
+  if (mod && !isTyping(e) && (key === "c" || key === "x" || key === "v" || key === "a") && !((key === "c" || key === "x") && textSelected())) {
     e.preventDefault();
-    store.redo();
+    if (key === "a") store.selectMany(allItems());
+    else if (key === "v") paste();
+    else copySelection(key === "x");
     return;
   }
   if (mod && e.key.toLowerCase() === "s") {
@@ -352,13 +528,12 @@ function onKey(e) {
     if (e.key === "Escape" && isTyping(e)) e.target.blur();
     return;
   }
-  const key = e.key;
-  const tool = TOOLS.find((t) => t.key.toLowerCase() === key.toLowerCase());
+  const tool = TOOLS.find((t) => t.key.toLowerCase() === key);
   if (tool) {
     tools.setTool(tool.id);
     return;
   }
-  switch (key) {
+  switch (e.key) {
     case "Escape":
       if (!canvas.cancel()) {
         tools.setTool("select");
@@ -402,10 +577,12 @@ window.cmech = Object.freeze({
   resultIsCurrent: () => store.answerIsCurrent() && store.answer.kind === "result",
   errors: () => copy(store.answer.kind === "errors" ? store.answer.errors : []),
   selection: () => copy(store.selection),
+  selected: () => copy(store.selectedItems()),
   tool: () => tools.tool,
   busy: () => isBusy(),
   history: () => ({ undo: store.undoStack.length, redo: store.redoStack.length }),
   liveStats: () => copy(live.stats),
+  renderStats: () => copy(canvas.stats),
   scale: () => display.scale,
   view: () => ({ k: canvas.view.k, ox: canvas.view.ox, oy: canvas.view.oy, w: canvas.view.w, h: canvas.view.h }),
   toClient: (x, y) => canvas.toClient(x, y),
@@ -415,19 +592,26 @@ window.cmech = Object.freeze({
     const r = $("#canvas").getBoundingClientRect();
     return [r.left + p[0], r.top + p[1]];
   },
-  sweep: () => ({ frames: sweep.frames.length, shown: sweep.shown, running: Boolean(sweep.running), done: Boolean(sweep.done) }),
+  sweep: () => ({ frames: sweep.frames.length, shown: sweep.shown, running: Boolean(sweep.running), done: Boolean(sweep.done),
+    playing: sweep.playing, recording: sweep.recording, video: copy(sweep.lastVideo ?? null) }),
   nextId: (prefix) => nextId(store.spec, prefix),
+  fmt: (x, digits) => fmt(x, digits),
 });
 
 // ---------------------------------------------------------------- start
 
 bindControls();
 window.addEventListener("keydown", onKey);
+// the material library (GET /api/materials): a dropdown in the section's properties when the server has one
+api.materials().then((list) => {
+  setMaterials(list);
+  renderPanels();
+}).catch(() => setMaterials(null));
 refreshTools();
 renderAll();
 initExamples().then(async (list) => {
   const name = list.some((x) => x.name === DEFAULT_EXAMPLE) ? DEFAULT_EXAMPLE : list[0]?.name;
-  if (name) await loadExample(name);
+  if ((await openFromHash()) === null && name) await loadExample(name);
   store.undoStack = [];
   store.redoStack = [];
   renderStatusNow();

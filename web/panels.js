@@ -4,9 +4,19 @@
 import { h, fmt, unitsOf, parseNum, parseList } from "./util.js";
 import {
   LOAD_FIELDS, SHAPES, SUPPORTS, supportOf, setSupport, renameItem, defaultShape, loadFields, parseFieldPath,
-  deleteJoint, deleteLink, deleteLoad,
+  deleteItems,
 } from "./spec.js";
+import { convertSpecUnits, unitFactors } from "./units.js";
 
+// the material library of GET /api/materials ({name: {E, nu, rho, yield_strength, ...}} in SI), or null
+let MATERIALS = null;
+export function setMaterials(list) {
+  MATERIALS = list && typeof list === "object" && !Array.isArray(list) ? list : null;
+}
+// section fields a library material supplies (stresses in Pa, converted to the spec's units for display)
+const MATERIAL_FIELDS = { E: true, nu: false, rho: false, yield_strength: true, fatigue_strength: true };
+
+let fieldSeq = 0;
 const ID_RE = /^[A-Za-z_][A-Za-z0-9_-]{0,31}$/;
 
 /** Errors grouped by item key ("link-0", "spec"). */
@@ -29,37 +39,69 @@ export function describeLoad(load, u) {
   return parts.join(", ") || "(empty)";
 }
 
+/**
+ * The outline: every joint, link and load with its errors. Keyboard: Tab reaches the list (one stop),
+ * the arrow keys (Home, End) move between items, Enter or Space selects, Shift adds to the selection.
+ */
 export function renderOutline(container, store, errors) {
   const spec = store.spec;
   const u = unitsOf(spec);
   const groups = groupErrors(errors);
   const sel = store.selection;
+  const focusKey = sel ? `${sel.kind}-${sel.index}` : spec.joints.length ? "joint-0" : spec.links.length ? "link-0" : "load-0";
+  const choose = (e, kind, index) => (e.shiftKey || e.ctrlKey || e.metaKey ? store.toggleSelect({ kind, index }) : store.select({ kind, index }));
+  const onKey = (e, kind, index) => {
+    const items = [...container.querySelectorAll("li.item")];
+    const at = items.indexOf(e.currentTarget);
+    const go = (i) => {
+      const el = items[Math.max(0, Math.min(items.length - 1, i))];
+      if (!el) return;
+      for (const it of items) it.tabIndex = -1;
+      el.tabIndex = 0;
+      el.focus();
+    };
+    if (e.key === "ArrowDown" || e.key === "ArrowRight") go(at + 1);
+    else if (e.key === "ArrowUp" || e.key === "ArrowLeft") go(at - 1);
+    else if (e.key === "Home") go(0);
+    else if (e.key === "End") go(items.length - 1);
+    else if (e.key === "Enter" || e.key === " ") choose(e, kind, index);
+    else return;
+    e.preventDefault();
+    e.stopPropagation();
+  };
   const item = (kind, index, label, detail) => {
     const key = `${kind}-${index}`;
     const errs = groups.get(key) || [];
-    const active = sel && sel.kind === kind && sel.index === index;
+    const active = store.isSelected(kind, index);
     return h("li", {
       class: `item${active ? " active" : ""}${errs.length ? " has-error" : ""}`,
       testid: `item-${key}`,
-      onclick: () => store.select({ kind, index }),
+      role: "option",
+      "aria-selected": active ? "true" : "false",
+      tabindex: key === focusKey ? "0" : "-1",
+      onclick: (e) => choose(e, kind, index),
+      onkeydown: (e) => onKey(e, kind, index),
     },
     h("span", { class: "item-label" }, label), h("span", { class: "item-detail" }, detail),
     errs.map((e) => h("div", { class: "item-error", testid: `item-error-${key}` }, `${e.sub || kind}: ${e.message}`)));
   };
   const specErrs = (groups.get("spec") || []).map((e) =>
     h("div", { class: "item-error", testid: "item-error-spec" }, `${e.field || "spec"}: ${e.message}`));
-  container.replaceChildren(
+  const list = (name, children) => h("ul", { role: "listbox", "aria-label": name, "aria-multiselectable": "true" }, children);
+  const count = store.selectedItems().length;
+  container.replaceChildren(...[
     h("div", { class: "outline-spec", onclick: () => store.select(null) },
       h("strong", {}, spec.name || "untitled"), ` · ${u.length}, ${u.force}`, specErrs),
+    count > 1 ? h("div", { class: "muted", testid: "selection-count" }, `${count} items selected`) : null,
     h("h4", {}, `Joints (${spec.joints.length})`),
-    h("ul", {}, spec.joints.map((j, i) => item("joint", i, j.id,
+    list("joints", spec.joints.map((j, i) => item("joint", i, j.id,
       `(${fmt(j.x, 4)}, ${fmt(j.y, 4)}) ${j.type === "revolute" ? "pin" : ""} ${supportOf(j) === "none" ? "" : SUPPORTS[supportOf(j)]}`))),
     h("h4", {}, `Links (${spec.links.length})`),
-    h("ul", {}, spec.links.map((l, i) => item("link", i, l.id,
+    list("links", spec.links.map((l, i) => item("link", i, l.id,
       `${l.start}→${l.end} ${l.shape?.type && l.shape.type !== "straight" ? l.shape.type : ""}${l.line_load ? " · line load" : ""}`))),
     h("h4", {}, `Loads (${spec.loads.length})`),
-    h("ul", {}, spec.loads.map((ld, i) => item("load", i, `@${ld.joint}`, describeLoad(ld, u)))),
-  );
+    list("loads", spec.loads.map((ld, i) => item("load", i, `@${ld.joint}`, describeLoad(ld, u)))),
+  ].filter(Boolean));
 }
 
 /** Build form rows; every committed change is one undoable edit. */
@@ -74,15 +116,18 @@ class Form {
     const errs = this.errors.filter((e) => e.sub === field || (field && e.sub.startsWith(`${field}.`)));
     errs.forEach((e) => this.used.add(e));
     if (errs.length) control.classList.add("invalid");
+    // the label names its field (for screen readers, and a click on it focuses the field)
+    const labelable = ["INPUT", "SELECT", "TEXTAREA"].includes(control.tagName);
+    if (labelable && !control.id) control.id = `field-${++fieldSeq}`;
     return h("div", { class: "row" },
-      h("label", {}, label),
+      h("label", { for: labelable ? control.id : null }, label),
       h("div", { class: "ctl" }, control, unit ? h("span", { class: "unit" }, unit) : null),
       errs.map((e) => h("div", { class: "field-error", testid: `field-error-${field}` }, e.message)));
   }
 
   /** A number field; required fields refuse empty input. set(spec, value|null). */
-  number(label, field, value, unit, set, { required = false } = {}) {
-    const input = h("input", { type: "text", inputmode: "decimal", value: value ?? "", testid: `prop-${field}`, placeholder: required ? "" : "—" });
+  number(label, field, value, unit, set, { required = false, placeholder } = {}) {
+    const input = h("input", { type: "text", inputmode: "decimal", value: value ?? "", testid: `prop-${field}`, placeholder: placeholder ?? (required ? "" : "—") });
     input.addEventListener("change", () => {
       const v = parseNum(input.value);
       if (Number.isNaN(v) || (required && v === null)) {
@@ -197,8 +242,39 @@ function shapeRows(f, link, i, u) {
 
 const SECTION_FIELDS = [
   ["E", "modulus"], ["I", "inertia"], ["b", "length"], ["h", "length"], ["A", "area"], ["G", "modulus"], ["nu", ""], ["kappa", ""], ["c", "length"],
-  ["rho", "kg/m³ (SI)"],
+  ["rho", "kg/m³ (SI)"], ["yield_strength", "modulus"], ["fatigue_strength", "modulus"],
 ];
+
+/** The material's value of a section field in the spec's units (for the placeholder), or null. */
+function materialValue(spec, name, key) {
+  const entry = MATERIALS && name ? MATERIALS[name] : null;
+  if (!entry || entry[key] == null || !(key in MATERIAL_FIELDS)) return null;
+  if (!MATERIAL_FIELDS[key]) return entry[key];
+  const k = unitFactors({ length: "m", force: "N" }, spec.units || {})?.("stress");
+  return k ? Number((entry[key] * k).toPrecision(6)) : null;
+}
+
+function materialRow(f, store, i) {
+  const sec = store.spec.links[i].section;
+  const names = Object.keys(MATERIALS || {});
+  const options = { "": "— none (give E yourself)", ...Object.fromEntries(names.map((n) => [n, n])) };
+  if (sec.material && !(sec.material in options)) options[sec.material] = `${sec.material} (not in the library)`;
+  return f.select("material", "section.material", sec.material || "", options, (s, v) => {
+    const section = s.links[i].section;
+    if (!v) {
+      // leaving the library: keep the material's values as the section's own
+      for (const key of Object.keys(MATERIAL_FIELDS)) {
+        const mv = materialValue(s, section.material, key);
+        if (section[key] == null && mv != null) section[key] = mv;
+      }
+      delete section.material;
+      return;
+    }
+    section.material = v;
+    // the material supplies these: the section's own values would override it
+    for (const key of Object.keys(MATERIAL_FIELDS)) if (MATERIALS?.[v]?.[key] != null) delete section[key];
+  });
+}
 
 /** A number, or a formula in u kept as text (the solver parses it; blank: not given). */
 function numberOrFormula(v) {
@@ -237,17 +313,27 @@ function linkForm(f, store, i, u) {
     f.select("end (sink)", "end", link.end, ids, (s, v) => (s.links[i].end = v)),
     f.select("stiffness", "stiffness", mode, { EI: "EI", section: "section (E, I or b×h)", rigid: "rigid body" }, (s, v) => {
       const l = s.links[i];
-      const EI = l.EI ?? (l.section ? l.section.E * (l.section.I ?? (l.section.b * l.section.h ** 3) / 12) : 1);
+      const guess = l.EI ?? (l.section ? l.section.E * (l.section.I ?? (l.section.b * l.section.h ** 3) / 12) : 1);
+      const EI = Number.isFinite(guess) && guess > 0 ? guess : 1; // (a material's section has no E of its own)
       delete l.rigid;
       if (v === "EI") { delete l.section; l.EI = EI; }
-      if (v === "section") { delete l.EI; l.section = l.section || { E: 2e11, b: 0.01, h: 0.001 }; }
+      if (v === "section") {
+        // a steel strip 10 x 1 mm, in the spec's units
+        const k = unitFactors({ length: "m", force: "N" }, s.units || {}) || (() => 1);
+        const tidy = (x) => Number(x.toPrecision(12));
+        delete l.EI;
+        l.section = l.section || { E: tidy(2e11 * k("stress")), b: tidy(0.01 * k("length")), h: tidy(0.001 * k("length")) };
+      }
       if (v === "rigid") { l.rigid = true; }
     }),
   ];
   if (mode === "EI" || (mode === "rigid" && link.EI != null)) rows.push(f.number("EI", "EI", link.EI, u.EI, (s, v) => setOpt(s.links[i], "EI", v)));
   if (mode === "section") {
+    if (MATERIALS) rows.push(materialRow(f, store, i));
     for (const [key, unitKey] of SECTION_FIELDS) {
-      rows.push(f.number(key, `section.${key}`, link.section[key], unitKey ? (u[unitKey] ?? unitKey) : "", (s, v) => setOpt(s.links[i].section, key, v)));
+      const fromMaterial = materialValue(store.spec, link.section.material, key);
+      rows.push(f.number(key, `section.${key}`, link.section[key], unitKey ? (u[unitKey] ?? unitKey) : "", (s, v) => setOpt(s.links[i].section, key, v),
+        { placeholder: fromMaterial != null ? `${fromMaterial} (material)` : undefined }));
     }
   }
   if (mode !== "rigid") {
@@ -301,8 +387,9 @@ function specForm(f, store, u) {
     f.text("name", "name", s0.name, (s, v) => (s.name = v)),
     f.select("analysis", "analysis", s0.analysis || "forward", { forward: "forward (loads → shape)", inverse: "inverse (shape → loads)" },
       (s, v) => setOpt(s, "analysis", v === "forward" ? null : v)),
-    f.select("length unit", "units.length", u.length, { m: "m", cm: "cm", mm: "mm", um: "µm", in: "in" }, (s, v) => (s.units = { ...s.units, length: v })),
-    f.select("force unit", "units.force", u.force, { N: "N", kN: "kN", mN: "mN", uN: "µN", lbf: "lbf" }, (s, v) => (s.units = { ...s.units, force: v })),
+    // changing a unit converts every value of the spec (lengths, forces, moments, rigidities, stresses)
+    f.select("length unit", "units.length", u.length, { m: "m", cm: "cm", mm: "mm", um: "µm", in: "in" }, (s, v) => convertSpecUnits(s, { length: v })),
+    f.select("force unit", "units.force", u.force, { N: "N", kN: "kN", mN: "mN", uN: "µN", lbf: "lbf" }, (s, v) => convertSpecUnits(s, { force: v })),
     f.text("gravity gx, gy (m/s², SI; self-weight of links with section ρ)", "gravity", (s0.gravity || []).join(", "), (s, v) => {
       const parts = v.split(",").map((t) => t.trim()).filter((t) => t !== "");
       setOpt(s, "gravity", parts.length === 2 && parts.every((t) => Number.isFinite(Number(t))) ? parts.map(Number) : null);
@@ -354,8 +441,10 @@ export function renderProperties(container, store, errors, resultRows) {
   }
   const del = sel ? h("button", { class: "small danger", testid: "delete", title: "Delete (Del)", onclick: () => deleteSelection(store) }, "Delete") : null;
   const restErrs = f.rest();
+  const many = store.selectedItems().length;
   container.replaceChildren(...[
     h("div", { class: "panel-title" }, h("h3", { testid: "prop-title" }, title), del),
+    many > 1 ? h("p", { class: "muted", testid: "multi-note" }, `${many} items selected: Delete removes them all, Ctrl+C copies them, dragging a selected joint moves every selected joint. The fields edit ${title}.`) : null,
     ...restErrs,
     ...rows,
     sel ? resultRows(sel.kind, sel.index) : null,
@@ -370,7 +459,7 @@ function jsonEditor(store, sel) {
   const value = sel
     ? { joint: spec.joints, link: spec.links, load: spec.loads }[sel.kind][sel.index]
     : Object.fromEntries(OTHER.filter((k) => spec[k] !== undefined).map((k) => [k, spec[k]]));
-  const area = h("textarea", { rows: 8, spellcheck: "false", testid: "prop-json" }, JSON.stringify(value, null, 2));
+  const area = h("textarea", { rows: 8, spellcheck: "false", testid: "prop-json", "aria-label": sel ? `JSON of the selected ${sel.kind}` : "JSON of the other settings" }, JSON.stringify(value, null, 2));
   const msg = h("div", { class: "field-error" });
   area.addEventListener("change", () => {
     let data;
@@ -402,14 +491,11 @@ function jsonEditor(store, sel) {
 }
 
 export function deleteSelection(store) {
-  const sel = store.selection;
-  if (!sel) return false;
-  return store.edit(`delete ${sel.kind}`, (spec) => {
-    if (sel.kind === "joint") deleteJoint(spec, sel.index);
-    if (sel.kind === "link") deleteLink(spec, sel.index);
-    if (sel.kind === "load") deleteLoad(spec, sel.index);
+  const items = store.selectedItems();
+  if (!items.length) return false;
+  const label = items.length > 1 ? `delete ${items.length} items` : `delete ${items[0].kind}`;
+  return store.edit(label, (spec) => {
+    deleteItems(spec, items);
     store.selection = null;
   });
 }
-
-

@@ -3,10 +3,25 @@
 
 import { h, fmt, unitsOf } from "./util.js";
 
+/** A table; a head cell is "text" or [text, tooltip]. */
 function table(testid, head, rows) {
-  return h("table", { class: "data", testid },
-    h("thead", {}, h("tr", {}, head.map((c) => h("th", {}, c)))),
-    h("tbody", {}, rows));
+  return h("div", { class: "table-scroll" }, h("table", { class: "data", testid },
+    h("thead", {}, h("tr", {}, head.map((c) => (Array.isArray(c) ? h("th", { title: c[1] ?? null }, c[0]) : h("th", {}, c))))),
+    h("tbody", {}, rows)));
+}
+
+// What the result's h, v are, in words (the thesis' names in the tooltip)
+export const FORCE_TITLE = {
+  Fx: "internal force of the link, x component (global), at its start (u = 0); constant along the link unless it carries a line load. Thesis notation: h",
+  Fy: "internal force of the link, y component (global), at its start (u = 0); constant along the link unless it carries a line load. Thesis notation: v",
+};
+
+function safetyCell(l) {
+  const sf = l.safety_factor;
+  const low = sf != null && sf < 1;
+  return h("td", { class: `num${low ? " unsafe" : ""}`, testid: `link-${l.id}-safety`,
+    title: sf == null ? "no yield strength (give the section a material or yield_strength)" : low ? "below 1: the link yields" : null },
+  sf == null ? "–" : fmt(sf, 3));
 }
 
 const cell = (value, testid, cls = "num") => h("td", { class: cls, testid }, typeof value === "number" ? fmt(value) : value ?? "–");
@@ -21,13 +36,17 @@ function stabilityText(r) {
   return `${st.stable ? "stable" : st.critical ? "critical" : `UNSTABLE, ${st.negative_modes} negative mode(s)`}${low}`;
 }
 
-/** Status block: state, message, residual, iterations, time, error estimate, stability. */
-export function renderStatus(container, store, { busy, liveState, sweepFrame }) {
-  const shown = store.shownResult();
-  const errors = store.answer.kind === "errors" ? store.answer.errors : [];
+/**
+ * Status block: state, message, residual, iterations, time, error estimate, stability.
+ * While a sweep frame is drawn (`frame`: {index, total, field, value, joint, result}) the block
+ * describes that frame (its own status and load value), not the solve of the spec.
+ */
+export function renderStatus(container, store, { busy, liveState, frame }) {
+  const errors = store.answer.kind === "errors" && !frame ? store.answer.errors : [];
+  const shown = frame ? { result: frame.result, current: true, failed: frame.result.status !== "converged" } : store.shownResult();
   let state, text;
-  if (busy) [state, text] = ["solving", "solving…"];
-  else if (store.answer.kind === "none") [state, text] = ["idle", "not solved yet — press Solve (S)"];
+  if (busy && !frame) [state, text] = ["solving", "solving…"];
+  else if (!shown && store.answer.kind === "none") [state, text] = ["idle", "not solved yet — press Solve (S)"];
   else if (errors.length) [state, text] = ["error", `spec has ${errors.length} error${errors.length > 1 ? "s" : ""}`];
   else if (shown.failed) [state, text] = ["failed", "FAILED"];
   else if (isUnstable(shown.result)) {
@@ -35,12 +54,19 @@ export function renderStatus(container, store, { busy, liveState, sweepFrame }) 
     [state, text] = ["unstable", st.critical ? "converged · CRITICAL (neutral) equilibrium"
       : `converged · UNSTABLE equilibrium (${st.negative_modes} negative mode${st.negative_modes === 1 ? "" : "s"})`];
   } else [state, text] = ["converged", "converged"];
-  if (!busy && store.answer.kind !== "none" && !store.answerIsCurrent()) {
+  if (frame) text += ` · sweep frame ${frame.index + 1}/${frame.total}`;
+  else if (!busy && store.answer.kind !== "none" && !store.answerIsCurrent()) {
     text += " · outdated (edited since; solve again)";
     state += " outdated";
   }
   const rows = [h("div", { class: `status-line ${state}` }, h("span", { class: "dot" }), h("span", { testid: "status" }, text))];
-  if (sweepFrame) rows.push(h("div", { class: "muted", testid: "sweep-showing" }, `showing sweep frame ${sweepFrame}`));
+  if (frame) {
+    const u = unitsOf(store.spec);
+    const unit = { Fx: u.force, Fy: u.force, M: u.moment, dx: u.length, dy: u.length, rotation: "rad" }[frame.field] ?? "";
+    rows.push(h("div", { class: "muted", testid: "sweep-showing" },
+      `showing sweep frame ${frame.index + 1} of ${frame.total}: ${frame.joint}.${frame.field} = ${fmt(frame.value, 5)} ${unit}`
+      + " (the spec's own value is not what is drawn)"));
+  }
   if (shown) {
     const r = shown.result;
     rows.push(h("dl", { class: "stats" },
@@ -70,11 +96,15 @@ export function renderResultTables(container, store) {
   const u = unitsOf({ units: r.units });
   const cls = shown.failed ? "results failed" : shown.current ? "results" : "results stale";
   const stress = r.links.some((l) => l.max_stress != null); // a column only when a section gives it
+  const safety = r.links.some((l) => l.safety_factor != null); // ... and one when a yield strength is known
   const links = table("links-table",
-    ["link", `h [${u.force}]`, `v [${u.force}]`, `max|M| [${u.moment}]`, stress ? `max σ [${u.modulus}]` : null, "model"].filter(Boolean),
-    r.links.map((l) => h("tr", { testid: `link-row-${l.id}` },
+    [["link"], [`Fx [${u.force}]`, FORCE_TITLE.Fx], [`Fy [${u.force}]`, FORCE_TITLE.Fy], [`max|M| [${u.moment}]`, "largest bending moment along the link"],
+      stress ? [`max σ [${u.modulus}]`, "largest fibre stress: |M| c / I + |N| / A"] : null,
+      safety ? ["safety", "safety factor: yield strength / max σ (below 1: the link yields)"] : null, ["model"]].filter(Boolean),
+    r.links.map((l) => h("tr", { testid: `link-row-${l.id}`, class: l.safety_factor != null && l.safety_factor < 1 ? "unsafe" : null },
       cell(l.id, null, "id"), cell(l.h, `link-${l.id}-h`), cell(l.v, `link-${l.id}-v`), cell(l.max_abs_M, `link-${l.id}-M`),
       stress ? cell(l.max_stress ?? "–", `link-${l.id}-stress`) : null,
+      safety ? safetyCell(l) : null,
       h("td", { class: "model", title: l.reason, testid: `link-${l.id}-model` }, l.model))));
   const reasons = new Map();
   for (const l of r.links) {
@@ -105,6 +135,11 @@ export function renderResultTables(container, store) {
   container.replaceChildren(...parts);
 }
 
+const withTitle = (el, title) => {
+  el.title = title;
+  return el;
+};
+
 /** Result rows shown under the property form of the selected joint/link/load. */
 export function selectionResultRows(store, kind, index) {
   const shown = store.shownResult();
@@ -128,8 +163,24 @@ export function selectionResultRows(store, kind, index) {
   } else if (kind === "link") {
     const l = r.links.find((x) => x.id === spec.links[index]?.id);
     if (l) {
-      out.push(line("h", l.h, u.force, "sel-h"), line("v", l.v, u.force, "sel-v"), line("max |M|", l.max_abs_M, u.moment, "sel-M"));
+      const ends = (arr) => (arr && arr.length ? `${fmt(arr[0])} → ${fmt(arr[arr.length - 1])}` : "–");
+      const text = (label, value, unit, testid, title) => h("div", { class: "row result", title }, h("label", {}, label),
+        h("div", { class: "ctl" }, h("span", { class: "value", testid }, value), unit ? h("span", { class: "unit" }, unit) : null));
+      out.push(
+        withTitle(line("internal force Fx", l.h, u.force, "sel-h"), FORCE_TITLE.Fx),
+        withTitle(line("internal force Fy", l.v, u.force, "sel-v"), FORCE_TITLE.Fy),
+        text("axial N (start → end)", ends(l.samples?.N), u.force, "sel-N", "axial force in the section frame, tension > 0 (samples N at u = 0 and 1)"),
+        text("shear V (start → end)", ends(l.samples?.V), u.force, "sel-V", "shear force in the section frame (samples V at u = 0 and 1)"),
+        line("max |M|", l.max_abs_M, u.moment, "sel-M"));
       if (l.max_stress != null) out.push(line("max stress", l.max_stress, u.modulus, "sel-stress"));
+      if (l.yield_strength != null) out.push(line("yield strength", l.yield_strength, u.modulus, "sel-yield"));
+      if (l.max_stress != null) {
+        const sf = l.safety_factor;
+        const row = text("safety factor", sf == null ? "– (no yield strength)" : fmt(sf, 3), "", "sel-safety",
+          "yield strength / max stress, from the server");
+        if (sf != null && sf < 1) row.classList.add("unsafe");
+        out.push(row);
+      }
       out.push(line("length", l.length, u.length));
       out.push(h("div", { class: "row result" }, h("label", {}, "model"), h("div", { class: "ctl" }, `${l.model} — ${l.reason}`)));
     }
@@ -144,8 +195,8 @@ export function resultCSV(r) {
   const lines = [`# ${r.name}: ${r.status} (${r.message}); residual ${r.residual}; units ${u.length}, ${u.force}`];
   lines.push("", "joint,x,y,dx,dy,rotation");
   for (const j of r.joints) lines.push([j.id, j.x, j.y, j.dx, j.dy, j.rotation].join(","));
-  lines.push("", "link,model,h,v,max_abs_M,max_stress,length,reason");
-  for (const l of r.links) lines.push([l.id, l.model, l.h, l.v, l.max_abs_M, l.max_stress ?? "", l.length, `"${l.reason.replace(/"/g, '""')}"`].join(","));
+  lines.push("", "link,model,h,v,max_abs_M,max_stress,safety_factor,length,reason");
+  for (const l of r.links) lines.push([l.id, l.model, l.h, l.v, l.max_abs_M, l.max_stress ?? "", l.safety_factor ?? "", l.length, `"${l.reason.replace(/"/g, '""')}"`].join(","));
   lines.push("", "reaction,Fx,Fy,M");
   for (const x of r.reactions) lines.push([x.joint, x.Fx, x.Fy, x.M].join(","));
   lines.push("", "link,u,x,y,psi,theta,M,N,V");

@@ -177,3 +177,77 @@ export function bounds(spec, extraPoints = []) {
   if (!xs.length) return null;
   return { xmin: Math.min(...xs), xmax: Math.max(...xs), ymin: Math.min(...ys), ymax: Math.max(...ys) };
 }
+
+/**
+ * Delete several items at once ([{kind, index}] of the current spec): loads, links, then joints
+ * (with the links and loads on them). Indices are resolved before anything is removed.
+ */
+export function deleteItems(spec, items) {
+  const loads = new Set(items.filter((s) => s.kind === "load").map((s) => s.index));
+  const links = new Set(items.filter((s) => s.kind === "link").map((s) => spec.links[s.index]?.id));
+  const joints = new Set(items.filter((s) => s.kind === "joint").map((s) => spec.joints[s.index]?.id));
+  spec.loads = spec.loads.filter((_, i) => !loads.has(i));
+  for (const id of links) {
+    const i = spec.links.findIndex((l) => l.id === id);
+    if (i >= 0) deleteLink(spec, i);
+  }
+  for (const id of joints) {
+    const i = jointIndex(spec, id);
+    if (i >= 0) deleteJoint(spec, i);
+  }
+}
+
+/**
+ * The selected items as a fragment to paste: the joints, the links (with their end joints) and the
+ * loads (with the joint they act on when that joint is copied too) as deep copies.
+ */
+export function copyItems(spec, items) {
+  const jointIds = new Set(items.filter((s) => s.kind === "joint").map((s) => spec.joints[s.index]?.id).filter(Boolean));
+  const links = items.filter((s) => s.kind === "link").map((s) => spec.links[s.index]).filter(Boolean);
+  for (const l of links) {
+    jointIds.add(l.start);
+    jointIds.add(l.end);
+  }
+  const loads = items.filter((s) => s.kind === "load").map((s) => spec.loads[s.index]).filter(Boolean);
+  const copy = (v) => JSON.parse(JSON.stringify(v));
+  return {
+    joints: spec.joints.filter((j) => jointIds.has(j.id)).map(copy),
+    links: links.map(copy),
+    loads: loads.map(copy),
+  };
+}
+
+/**
+ * Paste a fragment into the spec, moved by [dx, dy]: joints and links get fresh ids (links and
+ * loads follow their joints' new ids; a load whose joint was not copied stays on that joint).
+ * Returns the pasted items [{kind, index}].
+ */
+export function pasteItems(spec, fragment, [dx, dy]) {
+  const ids = new Map();
+  const tidy = (v) => Number(v.toPrecision(12));
+  const items = [];
+  for (const j of fragment.joints) {
+    const id = nextId(spec, "J");
+    ids.set(j.id, id);
+    spec.joints.push({ ...JSON.parse(JSON.stringify(j)), id, x: tidy(j.x + dx), y: tidy(j.y + dy) });
+    items.push({ kind: "joint", index: spec.joints.length - 1 });
+  }
+  for (const l of fragment.links) {
+    const copy = JSON.parse(JSON.stringify(l));
+    copy.id = nextId(spec, "L");
+    copy.start = ids.get(l.start) ?? l.start;
+    copy.end = ids.get(l.end) ?? l.end;
+    if (copy.shape && copy.shape.type === "points" && Array.isArray(copy.shape.xy)) {
+      copy.shape.xy = copy.shape.xy.map(([x, y]) => [tidy(x + dx), tidy(y + dy)]);
+    }
+    spec.links.push(copy);
+    items.push({ kind: "link", index: spec.links.length - 1 });
+  }
+  for (const ld of fragment.loads) {
+    const joint = ids.get(ld.joint) ?? ld.joint;
+    if (!jointById(spec, joint)) continue;
+    spec.loads.push({ ...JSON.parse(JSON.stringify(ld)), joint });
+    items.push({ kind: "load", index: spec.loads.length - 1 });
+  }
+  return items;
+}

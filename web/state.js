@@ -12,13 +12,58 @@ const HISTORY_LIMIT = 300;
 export class Store {
   constructor() {
     this.spec = emptySpec();
-    this.selection = null; // {kind: "joint"|"link"|"load", index} or null
+    this._selection = null; // {kind: "joint"|"link"|"load", index} or null: the item the properties show
+    this.multi = []; // every selected item when more than one is (the selection among them), else []
     this.undoStack = [];
     this.redoStack = [];
     this.drag = null; // snapshot at begin()
     this.answer = { kind: "none" }; // {kind: result|errors|none, result?, errors?, specText}
     this.solving = false;
     this.listeners = new Map();
+  }
+
+  /** The primary selection; setting it selects that one item only. */
+  get selection() {
+    return this._selection;
+  }
+
+  set selection(sel) {
+    this._selection = sel;
+    this.multi = [];
+  }
+
+  /** Every selected item: [{kind, index}]. */
+  selectedItems() {
+    if (this.multi.length) return this.multi.map((s) => ({ ...s }));
+    return this._selection ? [{ ...this._selection }] : [];
+  }
+
+  isSelected(kind, index) {
+    if (this.multi.length) return this.multi.some((s) => s.kind === kind && s.index === index);
+    return Boolean(this._selection && this._selection.kind === kind && this._selection.index === index);
+  }
+
+  /** Select several items (replacing the selection, or adding to it); the last one is the primary. */
+  selectMany(items, { add = false } = {}) {
+    const list = add ? this.selectedItems() : [];
+    for (const it of items) if (!list.some((s) => s.kind === it.kind && s.index === it.index)) list.push({ kind: it.kind, index: it.index });
+    this.setItems(list);
+  }
+
+  /** Shift+click: add the item to the selection, or take it out. */
+  toggleSelect(item) {
+    const list = this.selectedItems();
+    const at = list.findIndex((s) => s.kind === item.kind && s.index === item.index);
+    if (at >= 0) list.splice(at, 1);
+    else list.push({ kind: item.kind, index: item.index });
+    this.setItems(list);
+  }
+
+  setItems(list) {
+    this._selection = list.length ? list[list.length - 1] : null;
+    this.multi = list.length > 1 ? list : [];
+    this.validateSelection();
+    this.emit("select", this._selection);
   }
 
   on(event, fn) {
@@ -36,12 +81,13 @@ export class Store {
   }
 
   snapshot() {
-    return { spec: this.specText(), selection: this.selection ? { ...this.selection } : null };
+    return { spec: this.specText(), selection: this.selection ? { ...this.selection } : null, multi: this.multi.map((s) => ({ ...s })) };
   }
 
   restore(snap) {
     this.spec = JSON.parse(snap.spec);
     this.selection = snap.selection;
+    this.multi = snap.multi ? snap.multi.map((s) => ({ ...s })) : [];
     this.validateSelection();
   }
 
@@ -127,10 +173,18 @@ export class Store {
   }
 
   validateSelection() {
-    const s = this.selection;
-    if (!s) return;
-    const list = { joint: this.spec.joints, link: this.spec.links, load: this.spec.loads }[s.kind];
-    if (!list || s.index < 0 || s.index >= list.length) this.selection = null;
+    const ok = (s) => {
+      const list = { joint: this.spec.joints, link: this.spec.links, load: this.spec.loads }[s.kind];
+      return Boolean(list && s.index >= 0 && s.index < list.length);
+    };
+    if (this.multi.length) {
+      const keep = this.multi.filter(ok);
+      const primary = this._selection && ok(this._selection) ? this._selection : keep[keep.length - 1] ?? null;
+      this._selection = primary;
+      this.multi = keep.length > 1 ? keep : [];
+      return;
+    }
+    if (this._selection && !ok(this._selection)) this._selection = null;
   }
 
   selected() {
@@ -158,6 +212,14 @@ export class Store {
   /** True when the shown answer was computed for exactly the current spec. */
   answerIsCurrent() {
     return this.answer.kind !== "none" && this.answer.specText === this.specText();
+  }
+
+  /** The shown result when it is in the spec's units (a result of other units is not drawn over it). */
+  drawableResult() {
+    const shown = this.shownResult();
+    if (!shown) return null;
+    const a = shown.result.units || {}, b = this.spec.units || {};
+    return (a.length ?? "m") === (b.length ?? "m") && (a.force ?? "N") === (b.force ?? "N") ? shown : null;
   }
 
   /** The result to draw: {result, current, failed} or null. */

@@ -51,10 +51,14 @@ function slope(xs, ys) {
 }
 
 export class SweepPanel {
-  constructor(container, store, { onFrame }) {
+  constructor(container, store, { onFrame, frameSVG }) {
     this.container = container;
     this.store = store;
     this.onFrame = onFrame; // called when the shown frame changes (null: back to the solve result)
+    this.frameSVG = frameSVG; // () -> SVG text of the canvas as drawn now (for the video)
+    this.player = null; // interval of the playback
+    this.fps = 8;
+    this.recording = false;
     this.form = { load: 0, field: null, start: 0, stop: null, steps: DEFAULT_STEPS };
     this.frames = []; // [{value, result, cols}]
     this.done = null;
@@ -71,8 +75,16 @@ export class SweepPanel {
     return this.frames[this.shown].result;
   }
 
+  /** What the status panel says about the frame drawn: {index, total, field, value, joint, result} or null. */
+  frameInfo() {
+    const fr = this.shown !== null ? this.frames[this.shown] : null;
+    if (!fr) return null;
+    return { index: this.shown, total: this.frames.length, field: this.field, value: fr.value, joint: this.joint, result: fr.result };
+  }
+
   specChanged() {
     if (this.shown !== null && this.specText !== this.store.specText() && !this.running) {
+      this.pause();
       this.shown = null;
       this.onFrame(null);
       this.render();
@@ -88,6 +100,7 @@ export class SweepPanel {
 
   async run() {
     if (this.running) return;
+    this.pause();
     const { ld, field } = this.swept();
     if (!ld) {
       this.errors = [{ field: "load", message: "add a load first: the sweep changes one load's value" }];
@@ -101,6 +114,7 @@ export class SweepPanel {
     this.specText = this.store.specText();
     this.running = new AbortController();
     this.field = field;
+    this.joint = ld.joint;
     const key = `${this.form.load}:${field}`;
     if (key !== this.lastKey) this.axes = defaultAxes(ld.joint, field);
     this.lastKey = key;
@@ -131,6 +145,96 @@ export class SweepPanel {
     if (this.running) this.running.abort();
   }
 
+  get playing() {
+    return this.player !== null;
+  }
+
+  /** Play the frames from the shown one (from the first when at the end) to the last; again: pause. */
+  togglePlay() {
+    if (this.player !== null) return this.pause();
+    const n = this.frames.length;
+    if (!n) return null;
+    if (this.shown === null || this.shown >= n - 1) this.showFrame(0);
+    this.player = setInterval(() => {
+      const next = (this.shown ?? -1) + 1;
+      if (next >= this.frames.length) return this.pause();
+      this.showFrame(next);
+      if (next >= this.frames.length - 1) this.pause();
+      return null;
+    }, 1000 / this.fps);
+    this.renderButtons();
+    return null;
+  }
+
+  pause() {
+    clearInterval(this.player);
+    this.player = null;
+    this.renderButtons();
+  }
+
+  renderButtons() {
+    const play = this.container.querySelector("[data-testid=sweep-play]");
+    if (play) {
+      play.textContent = this.player !== null ? "❚❚ Pause" : "▶ Play";
+      play.disabled = this.frames.length < 2 || this.recording;
+    }
+    const rec = this.container.querySelector("[data-testid=sweep-video]");
+    if (rec) {
+      rec.disabled = this.frames.length < 2 || this.recording || !videoSupported();
+      rec.textContent = this.recording ? "recording…" : "WebM";
+    }
+  }
+
+  /**
+   * Record the frames as a WebM video (the canvas as drawn, one frame per sweep step at `fps`):
+   * each frame's SVG is painted on a <canvas> whose captureStream feeds a MediaRecorder.
+   */
+  async recordVideo() {
+    const n = this.frames.length;
+    if (n < 2 || this.recording || !videoSupported()) return null;
+    this.pause();
+    this.recording = true;
+    this.renderButtons();
+    const keep = this.shown;
+    try {
+      this.showFrame(0);
+      const first = this.frameSVG();
+      const size = svgSize(first);
+      const cnv = document.createElement("canvas");
+      cnv.width = size.w;
+      cnv.height = size.h;
+      const g = cnv.getContext("2d");
+      const stream = cnv.captureStream(0);
+      const track = stream.getVideoTracks()[0];
+      const type = ["video/webm;codecs=vp9", "video/webm;codecs=vp8", "video/webm"].find((t) => MediaRecorder.isTypeSupported(t));
+      const rec = new MediaRecorder(stream, { mimeType: type });
+      const chunks = [];
+      rec.ondataavailable = (e) => e.data.size && chunks.push(e.data);
+      const stopped = new Promise((resolve) => { rec.onstop = resolve; });
+      rec.start();
+      for (let i = 0; i < n; i++) {
+        if (i) this.showFrame(i);
+        const img = await svgImage(i ? this.frameSVG() : first);
+        g.fillStyle = "#fff";
+        g.fillRect(0, 0, cnv.width, cnv.height);
+        g.drawImage(img, 0, 0, cnv.width, cnv.height);
+        track.requestFrame();
+        await new Promise((resolve) => setTimeout(resolve, 1000 / this.fps));
+      }
+      rec.stop();
+      await stopped;
+      track.stop();
+      const blob = new Blob(chunks, { type: "video/webm" });
+      this.lastVideo = { size: blob.size, frames: n, type };
+      download(`${this.store.spec.name || "sweep"}-sweep.webm`, blob);
+      return blob;
+    } finally {
+      this.recording = false;
+      this.showFrame(keep ?? n - 1);
+      this.renderButtons();
+    }
+  }
+
   series() {
     const get = (fr, name) => (name === "value" ? fr.value : fr.cols[name]);
     const pts = this.frames.filter(Boolean).filter((fr) => fr.result.status === "converged")
@@ -139,15 +243,24 @@ export class SweepPanel {
     return pts;
   }
 
+  /** The swept field: the last run's, else the one the form would sweep now. */
+  sweptField() {
+    return this.frames.length && this.field ? this.field : this.swept().field;
+  }
+
   axisUnit(name) {
     const u = unitsOf(this.store.spec);
-    return name === "value" ? unitOf(this.field || "Fy", u) : unitOf(name, u);
+    return name === "value" ? unitOf(this.sweptField(), u) : unitOf(name, u);
   }
 
   axisLabel(name) {
+    if (!name) return "";
     const ld = this.store.spec.loads[this.form.load];
-    const label = name === "value" ? `${ld ? ld.joint : ""}.${this.field || "?"} (swept)` : name;
-    return `${label} [${this.axisUnit(name)}]`;
+    const joint = this.frames.length && this.joint ? this.joint : ld?.joint;
+    if (name === "value" && !joint) return "";
+    const label = name === "value" ? `${joint}.${this.sweptField()} (swept)` : name;
+    const unit = this.axisUnit(name);
+    return unit ? `${label} [${unit}]` : label;
   }
 
   plotSVG(w = 320, hgt = 220) {
@@ -175,7 +288,8 @@ export class SweepPanel {
         if (Number.isFinite(x) && Number.isFinite(y)) out.push(`<circle cx="${sx(x).toFixed(1)}" cy="${sy(y).toFixed(1)}" r="4.5" fill="none" stroke="#1f77ff" stroke-width="2"/>`);
       }
     } else {
-      out.push(`<text x="${w / 2}" y="${hgt / 2}" text-anchor="middle" font-size="12" fill="#888">no frames yet</text>`);
+      const empty = this.store.spec.loads.length ? "no frames yet: set the range and press Run sweep" : "no loads: add a load, then sweep one of its values";
+      out.push(`<text x="${w / 2}" y="${hgt / 2}" text-anchor="middle" font-size="12" fill="#888" data-testid="sweep-empty">${esc(empty)}</text>`);
     }
     out.push(`<line x1="${m.l}" y1="${hgt - m.b}" x2="${w - m.r}" y2="${hgt - m.b}" stroke="#333"/><line x1="${m.l}" y1="${m.t}" x2="${m.l}" y2="${hgt - m.b}" stroke="#333"/>`);
     out.push(`<text x="${(m.l + w - m.r) / 2}" y="${hgt - 4}" font-size="11" text-anchor="middle">${esc(this.axisLabel(this.axes.x))}</text>`);
@@ -242,6 +356,8 @@ export class SweepPanel {
         const v = parseNum(e.target.value);
         if (Number.isNaN(v)) return e.target.classList.add("invalid");
         this.form[key] = key === "steps" ? Math.max(2, Math.round(v ?? DEFAULT_STEPS)) : v;
+        e.target.classList.remove("invalid");
+        e.target.defaultValue = e.target.value;
       } }), unit ? h("span", { class: "unit" }, unit) : null);
     const loadSel = h("select", { testid: "sweep-load", onchange: (e) => { this.form.load = Number(e.target.value); this.form.field = null; this.render(); } },
       spec.loads.map((l, i) => h("option", { value: i, selected: i === this.form.load ? "" : null }, `${i + 1}: at ${l.joint}`)));
@@ -251,10 +367,10 @@ export class SweepPanel {
     const axisSel = (axis) => h("select", { testid: `sweep-axis-${axis}`, onchange: (e) => { this.axes[axis] = e.target.value; this.renderLive(); } },
       colNames.map((c) => h("option", { value: c, selected: c === this.axes[axis] ? "" : null }, c === "value" ? "swept value" : c)));
     if (!this.axes.x && ld) this.axes = defaultAxes(ld.joint, field);
-    const slider = h("input", { type: "range", min: 0, max: Math.max(0, this.frames.length - 1), step: 1, value: this.shown ?? 0, testid: "sweep-slider",
+    const slider = h("input", { type: "range", min: 0, max: Math.max(0, this.frames.length - 1), step: 1, value: this.shown ?? 0, testid: "sweep-slider", "aria-label": "sweep frame shown",
       disabled: this.frames.length === 0 ? "" : null, oninput: (e) => this.showFrame(Number(e.target.value)) });
     const stopDefault = ld ? (ld[field] || 1) : 1;
-    this.container.replaceChildren(
+    const parts = [
       h("h3", {}, "Load sweep"),
       h("div", { class: "form-grid" },
         h("label", { class: "opt" }, h("span", {}, "load"), loadSel),
@@ -263,10 +379,13 @@ export class SweepPanel {
         num("to", "stop", this.form.stop ?? stopDefault, unitOf(field, u)),
         num("steps", "steps", this.form.steps, "")),
       h("div", { class: "buttons" },
-        h("button", { testid: "sweep-run", class: "primary", disabled: this.running ? "" : null, onclick: () => this.run() }, this.running ? "running…" : "Run sweep"),
+        h("button", { testid: "sweep-run", class: "primary", disabled: this.running || !ld ? "" : null, onclick: () => this.run() }, this.running ? "running…" : "Run sweep"),
         h("button", { testid: "sweep-cancel", disabled: this.running ? null : "", onclick: () => this.cancel() }, "Cancel"),
         h("button", { testid: "sweep-csv", disabled: this.frames.length ? null : "", onclick: () => download(`${spec.name || "sweep"}-sweep.csv`, this.csv(), "text/csv") }, "CSV"),
-        h("button", { testid: "sweep-hide", disabled: this.shown === null ? "" : null, onclick: () => { this.shown = null; this.onFrame(null); this.render(); } }, "Show solve result")),
+        h("button", { testid: "sweep-hide", disabled: this.shown === null ? "" : null, onclick: () => { this.pause(); this.shown = null; this.onFrame(null); this.render(); } }, "Show solve result")),
+      h("div", { class: "buttons" },
+        h("button", { testid: "sweep-play", title: `play the frames (${this.fps} per second)`, onclick: () => this.togglePlay() }, "▶ Play"),
+        h("button", { testid: "sweep-video", title: videoSupported() ? "the frames as a WebM video (as the canvas draws them)" : "this browser cannot record video (MediaRecorder)", onclick: () => this.recordVideo() }, "WebM")),
       this.errors.map((e) => h("div", { class: "field-error", testid: "sweep-error" }, `${e.field ? `${e.field}: ` : ""}${e.message}`)),
       h("div", { class: "form-grid" }, h("label", { class: "opt" }, h("span", {}, "x axis"), axisSel("x")), h("label", { class: "opt" }, h("span", {}, "y axis"), axisSel("y"))),
       h("div", { class: "plot", testid: "sweep-plot" }),
@@ -274,9 +393,32 @@ export class SweepPanel {
       slider,
       h("div", { class: "muted", testid: "sweep-frame" }),
       this.done ? h("div", { class: "muted", testid: "sweep-done" }, `${this.frames.length} frames in ${fmt(this.elapsed, 3)} s`) : null,
-    );
+    ];
+    this.container.replaceChildren(...parts.flat().filter(Boolean));
     this.renderLive();
+    this.renderButtons();
   }
+}
+
+/** Whether this browser can record a canvas as WebM. */
+function videoSupported() {
+  return typeof MediaRecorder !== "undefined" && typeof HTMLCanvasElement.prototype.captureStream === "function"
+    && ["video/webm;codecs=vp9", "video/webm;codecs=vp8", "video/webm"].some((t) => MediaRecorder.isTypeSupported(t));
+}
+
+function svgSize(text) {
+  const m = text.match(/<svg[^>]*\swidth="(\d+)"[^>]*\sheight="(\d+)"/);
+  const even = (v) => Math.max(2, Math.round(Number(v) / 2) * 2); // video encoders like even sizes
+  return m ? { w: even(m[1]), h: even(m[2]) } : { w: 800, h: 600 };
+}
+
+function svgImage(text) {
+  return new Promise((resolve, reject) => {
+    const img = new Image();
+    img.onload = () => resolve(img);
+    img.onerror = () => reject(new Error("could not render the frame"));
+    img.src = `data:image/svg+xml;charset=utf-8,${encodeURIComponent(text)}`;
+  });
 }
 
 /** Force-like sweeps plot value over the joint's displacement; prescribed motions plot the reaction. */

@@ -9,7 +9,11 @@ export function h(tag, attrs = {}, ...children) {
     else if (key === "dataset") Object.assign(el.dataset, value);
     else if (key === "testid") el.dataset.testid = value;
     else if (key.startsWith("on") && typeof value === "function") el.addEventListener(key.slice(2), value);
-    else if (key === "value") el.value = value;
+    else if (key === "value") {
+      // the rendered value is also the default value: a field whose text differs from it has uncommitted typing
+      if ("defaultValue" in el) el.defaultValue = value;
+      el.value = value;
+    }
     else if (key === "checked") el.checked = Boolean(value);
     else el.setAttribute(key, value === true ? "" : value);
   }
@@ -87,7 +91,9 @@ export function rerender(container, render) {
   const active = document.activeElement;
   let keep = null;
   if (active && container.contains(active) && active.dataset.testid) {
-    keep = { id: active.dataset.testid, value: active.value, type: active.type };
+    // the focused field keeps its text only while it has uncommitted typing; otherwise it shows the new value
+    const typing = isDirty(active);
+    keep = { id: active.dataset.testid, value: typing ? active.value : undefined, type: active.type };
     if (typeof active.selectionStart === "number") [keep.start, keep.end] = [active.selectionStart, active.selectionEnd];
   }
   const open = new Set([...container.querySelectorAll("details[open] > summary")].map((el) => el.textContent));
@@ -110,3 +116,10 @@ export function rerender(container, render) {
 }
 
 export const clone = (value) => (value === undefined ? undefined : JSON.parse(JSON.stringify(value)));
+
+/** A text field whose text differs from the value it was rendered with (typing not yet committed). */
+export function isDirty(el) {
+  if (!el || !(el.tagName === "INPUT" || el.tagName === "TEXTAREA")) return false;
+  if (el.type === "checkbox" || el.type === "radio" || el.type === "file" || el.type === "range") return false;
+  return el.value !== el.defaultValue;
+}

@@ -9,29 +9,24 @@ a short sweep; the exports. A failing test leaves a screenshot in /tmp.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
-import os
-import re
-import socket
-import subprocess
-import sys
-import time
-import urllib.error
-import urllib.request
 from pathlib import Path
 
 import pytest
+from webtools import (
+    TIMEOUT,
+    click_world,
+    free_port,
+    number,
+    open_spec_file,
+    serve,
+    tid,
+    wait_current,
+)
+from webtools import get as _get
+from webtools import post_json as _post_json
 
-CHROMIUM = Path("/usr/bin/chromium")
-if not CHROMIUM.exists():
-    pytest.skip("browser tests need Debian's chromium at /usr/bin/chromium (apt-get install -y chromium)",
-                allow_module_level=True)
-sync_api = pytest.importorskip("playwright.sync_api", reason="browser tests need the playwright package")
-
-ROOT = Path(__file__).resolve().parents[2]
-CMECH = Path(sys.executable).with_name("cmech")
 SIXBAR_JOINTS = [  # id, x, y, fixed
     ("J1", -0.0889, 0.06, True),
     ("J2", -0.5889, 0.06, False),
@@ -41,123 +36,6 @@ SIXBAR_JOINTS = [  # id, x, y, fixed
     ("J6", 0.0889, 0.06, True),
 ]
 SIXBAR_LINKS = [("L1", "J1", "J2"), ("L2", "J2", "J3"), ("L3", "J5", "J3"), ("L4", "J4", "J3"), ("L5", "J6", "J4")]
-TIMEOUT = 15_000  # ms, for one UI step
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _get(url: str) -> bytes:
-    with urllib.request.urlopen(url, timeout=5) as resp:
-        return bytes(resp.read())
-
-
-def _post_json(url: str, body: dict) -> tuple[int, dict]:
-    req = urllib.request.Request(url, data=json.dumps(body).encode(), headers={"Content-Type": "application/json"})
-    try:
-        with urllib.request.urlopen(req, timeout=30) as resp:
-            return resp.status, json.loads(resp.read())
-    except urllib.error.HTTPError as exc:
-        return exc.code, json.loads(exc.read())
-
-
-@contextlib.contextmanager
-def _serve(*extra: str):
-    """Run ``cmech serve`` on a free port until the block ends; yields its URL."""
-    port = _free_port()
-    log = open(f"/tmp/cmech-web-test-server-{port}.log", "w")  # noqa: SIM115
-    proc = subprocess.Popen([str(CMECH), "serve", "--port", str(port), *extra], cwd=ROOT,
-                            stdout=log, stderr=subprocess.STDOUT)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 30
-        while True:
-            if proc.poll() is not None:
-                pytest.fail(f"cmech serve exited with {proc.returncode}; see {log.name}")
-            try:
-                _get(f"{url}/api/examples")
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    pytest.fail(f"cmech serve did not answer within 30 s; see {log.name}")
-                time.sleep(0.2)
-        yield url
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log.close()
-
-
-@pytest.fixture(scope="module")
-def base_url():
-    given = os.environ.get("CMECH_WEB_URL")
-    if given:
-        yield given.rstrip("/")
-        return
-    with _serve("--no-viser") as url:
-        yield url
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=[
-            "--no-sandbox", "--disable-background-networking", "--enable-unsafe-swiftshader"])
-        yield b
-        b.close()
-
-
-@pytest.fixture
-def page(browser, base_url, request):
-    context = browser.new_context(viewport={"width": 1400, "height": 860}, accept_downloads=True)
-    pg = context.new_page()
-    problems: list[str] = []
-    pg.on("pageerror", lambda exc: problems.append(f"page error: {exc}"))
-    pg.goto(f"{base_url}/")
-    pg.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
-    yield pg
-    rep = getattr(request.node, "rep_call", None)
-    if rep is not None and rep.failed:
-        shot = Path("/tmp") / f"cmech-web-{request.node.name}.png"
-        pg.screenshot(path=str(shot))
-        print(f"screenshot of the failure: {shot}")
-    context.close()
-    assert not problems, problems
-
-
-# ------------------------------------------------------------------ helpers
-
-def tid(name: str) -> str:
-    return f"[data-testid='{name}']"
-
-
-def wait_current(pg) -> None:
-    """Until the shown answer belongs to the current spec and nothing is in flight."""
-    pg.wait_for_function("!window.cmech.busy() && window.cmech.resultIsCurrent()", timeout=TIMEOUT)
-
-
-def open_spec_file(pg, path: Path, spec: dict) -> Path:
-    """Write ``spec`` to ``path`` and open it with the editor's file input (as Open does)."""
-    path.write_text(json.dumps(spec))
-    wait_current(pg)
-    pg.set_input_files(tid("file-input"), str(path))
-    pg.wait_for_function(f"window.cmech.spec().name === {json.dumps(spec['name'])}", timeout=TIMEOUT)
-    return path
-
-
-def click_world(pg, x: float, y: float, **kw) -> None:
-    cx, cy = pg.evaluate("([x, y]) => window.cmech.toClient(x, y)", [x, y])
-    pg.mouse.click(cx, cy, **kw)
-
-
-def number(text: str) -> float:
-    return float(re.sub(r"[^0-9eE+\-.]", "", text.replace("−", "-")))
 
 
 # ------------------------------------------------------------------ tests
@@ -371,8 +249,8 @@ def test_3d_tab_without_viser_says_so(page):
 
 def test_3d_tab_shows_the_scene(browser):
     image = pytest.importorskip("PIL.Image", reason="the blank-canvas check reads the screenshot with Pillow")
-    viser_port = _free_port()
-    with _serve("--viser-port", str(viser_port)) as url:
+    viser_port = free_port()
+    with serve("--viser-port", str(viser_port)) as url:
         context = browser.new_context(viewport={"width": 1400, "height": 860})
         pg = context.new_page()
         try:
@@ -380,8 +258,10 @@ def test_3d_tab_shows_the_scene(browser):
             pg.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
             wait_current(pg)
             pg.click(tid("tab-3d"))
-            pg.wait_for_function("port => (document.querySelector(\"[data-testid='viser-frame']\").src || '')"
-                                 ".replace(/\\/$/, '').endsWith(':' + port)", arg=viser_port, timeout=TIMEOUT)
+            # viser's client for this session, on the viser port (the URL may carry the session's websocket)
+            pg.wait_for_function("port => { const src = document.querySelector(\"[data-testid='viser-frame']\").src;"
+                                 " try { return new URL(src).port === String(port); } catch { return false; } }",
+                                 arg=viser_port, timeout=TIMEOUT)
             canvas = pg.frame_locator(tid("viser-frame")).locator("canvas").first
             canvas.wait_for(timeout=TIMEOUT)
             png = canvas.screenshot()  # slow (~15 s): viser's client starts up on software WebGL
