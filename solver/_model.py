@@ -637,7 +637,11 @@ def _structural_check(model: Model) -> None:
     matched_cols = set(match[match >= 0].tolist())
     labels = model.unknown_labels()
     problems = []
-    for c in [c for c in range(n) if c not in matched_cols][:3]:
+    free_cols = [c for c in range(n) if c not in matched_cols]
+    # a square table loses as many rows as columns: where a position or an angle is free (the mechanism can
+    # move), the rows left without a partner are its consequence, not redundant constraints, and go unsaid
+    moves = any(c < 6 * nl and UNKNOWN_NAMES[c % 6] in ("x0", "y0", "sigma0") for c in free_cols)
+    for c in free_cols[:3]:
         if c < 6 * nl:
             ln = model.links[c // 6]
             what = UNKNOWN_NAMES[c % 6]
@@ -654,7 +658,7 @@ def _structural_check(model: Model) -> None:
         else:
             ex = model.extras[c - 6 * nl]
             problems.append(("loads", f"under-constrained: {ex.label} at joint {ex.joint} is not determined"))
-    for r in unmatched_rows[:3]:
+    for r in [] if moves else unmatched_rows[:3]:
         row = model.rows[r]
         jidx = model.spec.joint_index()
         # known-force rows of inverse problems belong to a link, the others to a joint

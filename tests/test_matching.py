@@ -164,9 +164,9 @@ def test_floating_ladder_rails_are_under_constrained(cells):
     problems = info.value.problems
     under = [(f, m) for f, m in problems if m.startswith("under-constrained")]
     over = [(f, m) for f, m in problems if m.startswith("over-constrained")]
-    assert len(under) == 3 and len(over) == 3 and len(problems) == 6
+    # (the rows left without a partner follow from the free motion: not reported as redundant, issue 10)
+    assert len(under) == 3 and len(over) == 0 and len(problems) == 3
     assert all(f.startswith("links[") and "is not determined" in m for f, m in under)
-    assert all(f.startswith("joints[") and "is redundant" in m for f, m in over)
 
 
 @pytest.mark.parametrize("cells", [33, 133])

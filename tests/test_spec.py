@@ -212,3 +212,15 @@ def test_json_text_and_bad_json():
     assert load_spec(json.dumps(cantilever())).name == "cantilever"
     with pytest.raises(SpecError, match="not valid JSON"):
         load_spec("{bad json")
+
+
+def test_no_ground_says_only_what_is_missing():
+    # issue 10: an unsupported mechanism reported two spurious "over-constrained" messages besides the real one
+    from solver import solve
+
+    with pytest.raises(SpecError) as err:
+        solve({"joints": [{"id": "A", "x": 0, "y": 0}, {"id": "B", "x": 1, "y": 0}],
+               "links": [{"id": "L1", "start": "A", "end": "B", "EI": 1}], "loads": [{"joint": "B", "Fy": 1}]})
+    messages = [m for _, m in err.value.problems]
+    assert messages and all(m.startswith("under-constrained") for m in messages)
+    assert any("add a fixed joint" in m for m in messages)
