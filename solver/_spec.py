@@ -15,6 +15,7 @@ import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from ._base import SpecModel
@@ -40,6 +41,7 @@ __all__ = [
 MAX_JOINTS = 2000
 MAX_LINKS = 2000
 MAX_LOADS = 2000
+MAX_TIME_VALUE = 1e12  # a load value in time at most (like a formula's value in u)
 DEFAULT_TIME_LIMIT = 10.0  # s: a solve never runs unbounded unless asked to (solver.time_limit null)
 _ID_PATTERN = r"^[A-Za-z_][A-Za-z0-9_\-]{0,31}$"
 
@@ -426,9 +428,9 @@ class Load(_Base):
             out["functions"] = funcs
         return out
 
-    def time_functions(self) -> dict[str, TimeFunction]:
-        """The fields that vary in time, parsed."""
-        return {f: time_function(v, f) for f, v in (self.functions or {}).items()}
+    def time_functions(self, end: float = 1.0) -> dict[str, TimeFunction]:
+        """The fields that vary in time, parsed (a formula checked on ``0 <= t <= end``)."""
+        return {f: time_function(v, f, end) for f, v in (self.functions or {}).items()}
 
     @model_validator(mode="after")
     def _consistent(self) -> Load:
@@ -588,9 +590,20 @@ def _check_dynamics(spec: Spec) -> list[tuple[str, str]]:
                                  'time (a formula in t or a table) needs "analysis": "dynamic"'))
             else:
                 try:
-                    time_function(v, f, end)
+                    fn = time_function(v, f, end)
                 except ValueError as exc:
                     problems.append((f"loads[{i}].{f}", str(exc).removeprefix(f"{f}: ")))
+                    continue
+                # (where the run evaluates it: every time step)
+                assert spec.dynamics is not None
+                grid = np.arange(spec.dynamics.time.steps + 1) * spec.dynamics.time.step
+                with np.errstate(all="ignore"):
+                    vals = fn(np.minimum(grid, end))
+                bad = ~np.isfinite(vals) | (np.abs(vals) > MAX_TIME_VALUE)
+                if bad.any():
+                    problems.append((f"loads[{i}].{f}", f"the value is not finite (or beyond +-{MAX_TIME_VALUE:g}) "
+                                     f"at t = {grid[int(np.argmax(bad))]:.6g} s; write a law that stays finite "
+                                     "over the run"))
         if ld.functions and ld.follower:
             problems.append((f"loads[{i}].follower", "a follower force of a dynamic analysis is constant in time"))
     if not dynamic:

@@ -23,6 +23,7 @@ densely, larger ones as a sparse LU.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -217,6 +218,12 @@ class DynamicProblem:
             return G, np.bincount(self.flat, weights=v, minlength=self.n * self.n).reshape(self.n, self.n)
         return G, scipy.sparse.csc_matrix((v, (self.rows, self.cols)), shape=(self.n, self.n))
 
+    def segment_growth(self, alpha: float) -> float:
+        """The largest ``k du`` over the segments, ``k^4 = L^3 mu alpha L/EI``: a step's inertia makes the
+        transverse solutions of a segment grow like ``exp(k du)``, which the shooting must resolve."""
+        k4 = self.par[:, 0] ** 3 * self.inert[:, 0] * alpha * self.par[:, 1]
+        return float(np.max(np.sqrt(np.sqrt(np.maximum(k4, 0.0))) * self.par[:, 4], initial=0.0))
+
     def _pattern(self) -> None:
         """The Jacobian's (row, column) pairs in the order :meth:`residual_jacobian` gives the values."""
         d = np.arange(N_STATE)
@@ -243,12 +250,14 @@ class DynamicProblem:
     def solve_linear(self, J: np.ndarray | scipy.sparse.csc_matrix, G: np.ndarray) -> np.ndarray | None:
         """``J^-1 G`` (None where ``J`` is singular)."""
         try:
-            if isinstance(J, np.ndarray):
-                lu = scipy.linalg.lu_factor(J, check_finite=False)
-                dz = scipy.linalg.lu_solve(lu, G, check_finite=False)
-            else:
-                dz = scipy.sparse.linalg.splu(J).solve(G)
-        except (RuntimeError, ValueError, np.linalg.LinAlgError):
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", scipy.linalg.LinAlgWarning)  # (an exactly singular pivot)
+                if isinstance(J, np.ndarray):
+                    lu = scipy.linalg.lu_factor(J, check_finite=False)
+                    dz = scipy.linalg.lu_solve(lu, G, check_finite=False)
+                else:
+                    dz = scipy.sparse.linalg.splu(J).solve(G)
+        except (RuntimeError, ValueError, np.linalg.LinAlgError, scipy.linalg.LinAlgWarning):
             return None
         return dz if np.all(np.isfinite(dz)) else None
 

@@ -167,7 +167,7 @@ def _setup(spec: Spec) -> _Setup:
             base[k] = 0.0  # (a point mass's slot: its inertia is added per step)
             continue
         ld = spec.loads[li]
-        fns = ld.time_functions()
+        fns = ld.time_functions(spec.dynamics.time.end)
         if slot.field in fns:
             functions[k] = fns[slot.field]
         ji = jidx[slot.joint]
@@ -220,10 +220,19 @@ def _initial_unknowns(spec: Spec, twin: dict[str, Any], model: Model, static: Pr
     return z0
 
 
+class _LoadNotFinite(ValueError):
+    """A load law gave no finite value at a time the run needed it (between the checked time steps)."""
+
+
 def _loads_at(st: _Setup, t: float) -> np.ndarray:
     w = st.base.copy()
     for k, fn in st.functions.items():
-        w[k] = float(fn(t)) * st.model.slots[k].scale
+        with np.errstate(all="ignore"):
+            v = float(fn(t))
+        if not math.isfinite(v):
+            slot = st.model.slots[k]
+            raise _LoadNotFinite(f"the load loads[{slot.load_index}].{slot.field} is not finite at t = {t:.6g} s")
+        w[k] = v * st.model.slots[k].scale
     return w
 
 
@@ -423,7 +432,7 @@ def _initial_accelerations(st: _Setup, q: np.ndarray) -> tuple[np.ndarray, np.nd
         for ld, sign in [(ld, 1.0) for ld in spec.loads] + [(ld, -1.0) for ld in spec.dynamics.preload]:
             if ld.joint != joint.id or ld.follower:
                 continue
-            fns = ld.time_functions() if sign > 0 else {}
+            fns = ld.time_functions(spec.dynamics.time.end) if sign > 0 else {}
             for c, f in enumerate(("Fx", "Fy")):
                 v = float(fns[f](0.0)) if f in fns else getattr(ld, f)
                 d[c] += sign * (v or 0.0) * fu
@@ -507,6 +516,19 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     return True, its, res
 
 
+GROWTH_HINT = 6.0  # segment growth exponent k du above which a failed step's message suggests more segments
+
+
+def _hint(st: _Setup, dt: float, a2: float, sigma: float, a1: float) -> str:
+    """Why a step may fail: a time step so short that the shooting segments are too long for it."""
+    growth = st.dyn.segment_growth(NewmarkStep(dt, a1, a2, sigma).alpha)
+    if growth <= GROWTH_HINT:
+        return ""
+    need = int(math.ceil(growth / GROWTH_HINT * max(st.static.disc.segments)))
+    return (f"; with steps this short the inertia makes each shooting segment's solutions grow like e^{growth:.0f}: "
+            f"take solver.segments >= {need}, or a longer time step")
+
+
 def iter_simulation(spec_in: Spec | dict | str, history: History | None = None) -> Iterator[Frame]:
     """Simulate a dynamic spec, yielding each output frame as it is computed.
 
@@ -558,11 +580,16 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None) 
                 "set solver.time_limit null for longer runs")
             break
         if conv:
-            with small_system_threads(dyn.n):  # (not across a yield: the caller's own work keeps its BLAS)
-                conv, its, res = _advance(st, mo, t_new, a1, a2, sigma, tol)
+            try:
+                with small_system_threads(dyn.n):  # (not across a yield: the caller's own work keeps its BLAS)
+                    conv, its, res = _advance(st, mo, t_new, a1, a2, sigma, tol)
+            except _LoadNotFinite as exc:
+                hist.status, hist.message = "failed", f"{exc} (in the step to t = {t_new:.6g} s)"
+                break
         if not conv:
             hist.status, hist.message = "failed", (f"the step to t = {t_new:.6g} s did not converge (residual "
-                                                   f"{res:.2e} after {its} iterations)")
+                                                   f"{res:.2e} after {its} iterations)" + _hint(st, t_new - mo.t,
+                                                                                               a2, sigma, a1))
             break
         energy = {**mo.energy, "work_loads": mo.work_loads, "work_prescribed": mo.work_prescribed,
                   "balance_error": _total(mo.energy) - total0 - mo.work_loads - mo.work_prescribed}
