@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
 
@@ -14,12 +17,20 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match, Mount
+from starlette.types import Scope
 
 from solver._spec import _format_loc
 
+from ._common import SessionMiddleware
 from ._limits import Limits
+from ._openapi import install as install_openapi
+from ._pool import WorkerPool, default_size
 from ._viser import SceneView
 from .routers import examples, live, meta, solve, sweep
+
+log = logging.getLogger("cmech.server")
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -88,6 +99,35 @@ class _BodyLimit:
         await self.app(scope, replay, send)
 
 
+class _WebMount(Mount):
+    """The editor's static files at ``/``, which never answer for ``/api/...``: there the router's own 404 and
+    405 (with the ``Allow`` header of the route) answer, not the static files' (a GET on a POST route is a 405
+    naming POST, not a 404 of a missing file)."""
+
+    def matches(self, scope: Scope) -> tuple[Match, Scope]:
+        path = scope.get("path", "")
+        if path == "/api" or path.startswith("/api/"):
+            return Match.NONE, {}
+        return super().matches(scope)
+
+
+def _body_error(body: bytes) -> str:
+    """Why a request body is not usable JSON."""
+    try:
+        text = body.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        return f"the request body is not UTF-8 text (byte {exc.start}); send the spec as JSON"
+    try:
+        json.loads(text)
+    except RecursionError:
+        return "the request body is JSON nested too deeply"
+    except json.JSONDecodeError as exc:
+        return f"the request body is not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"
+    except ValueError as exc:  # e.g. an integer of thousands of digits
+        return f"the request body is not usable JSON: {exc}"
+    return "the request body could not be parsed; send the spec as JSON"
+
+
 def _validation_detail(exc: RequestValidationError) -> list[dict[str, str]]:
     out = []
     for err in exc.errors():
@@ -95,7 +135,14 @@ def _validation_detail(exc: RequestValidationError) -> list[dict[str, str]]:
         if loc and loc[0] == "body":
             loc = loc[1:]
         msg = str(err.get("msg", "invalid")).removeprefix("Value error, ")
-        if err.get("type") == "extra_forbidden":
+        if err.get("type") == "json_invalid":
+            ctx = err.get("ctx") or {}
+            out.append({"field": "", "message": f"the request body is not valid JSON: {ctx.get('error', msg)} "
+                                                f"(at character {loc[0] if loc else 0})"})
+            continue
+        if err.get("type") == "model_attributes_type" and not loc:
+            msg = "the request body must be a JSON object (sent with Content-Type: application/json)"
+        elif err.get("type") == "extra_forbidden":
             msg = "unknown field; check its spelling against GET /api/schema"
         elif err.get("type") == "missing":
             msg = "required field is missing"
@@ -117,22 +164,53 @@ def create_app(*, limits: Limits | None = None, scene: SceneView | None = None,
     examples_dir, web_dir : Path, optional
         Defaults: the source tree's ``examples/`` and ``web/``.
     """
-    app = FastAPI(title="cmech", version="0.1.0", docs_url=None, redoc_url=None,
+    limits = limits or Limits()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        size = default_size() if limits.processes is None else limits.processes
+        pool = WorkerPool(size) if size > 0 else None
+        if pool is not None:
+            await pool.start()
+        app.state.pool = pool
+        try:
+            yield
+        finally:
+            app.state.pool = None
+            if pool is not None:
+                await pool.close()
+
+    app = FastAPI(title="cmech", version="0.1.0", docs_url=None, redoc_url=None, lifespan=lifespan,
                   description="Planar compliant mechanisms: GCM constraint tables solved by generalized multiple "
                               "shooting. Bad specs get 422 with [{field, message}]; a solve that does not converge "
-                              "is a 200 result with status 'failed'.")
-    app.state.limits = limits or Limits()
+                              "is a 200 result with status 'failed'. Every error answer is "
+                              '{"detail": [{"field", "message"}]}.')
+    app.state.limits = limits
     app.state.scene = scene
+    app.state.pool = None  # (set by the lifespan: without it, as under a bare ASGI call, all work runs in threads)
     app.state.examples_dir = examples_dir or _folder("examples")
-    app.state.limiter = anyio.CapacityLimiter(app.state.limits.workers)
-    app.add_middleware(_BodyLimit, limit=app.state.limits.max_body_bytes)
+    app.state.limiter = anyio.CapacityLimiter(limits.workers)
+    app.add_middleware(SessionMiddleware)
+    app.add_middleware(_BodyLimit, limit=limits.max_body_bytes)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": _validation_detail(exc)})
 
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        """Every error in the one format, ``{"detail": [{"field", "message"}]}`` (a body that is not JSON too:
+        a 400 saying why)."""
+        detail: Any = exc.detail
+        if exc.status_code == 400 and detail == "There was an error parsing the body":
+            detail = [{"field": "", "message": _body_error(await request.body())}]
+        elif not isinstance(detail, list):
+            detail = [{"field": "", "message": str(detail)}]
+        return JSONResponse(status_code=exc.status_code, content={"detail": detail}, headers=exc.headers)
+
     for r in (solve.router, sweep.router, live.router, examples.router, meta.router):
         app.include_router(r)
+    install_openapi(app)
 
     assets = Path(fastapi_offline.__file__).parent / "static"  # Swagger UI 5: renders OpenAPI 3.1 (4.x did not)
     app.mount("/docs-assets", StaticFiles(directory=assets), name="docs-assets")
@@ -146,5 +224,5 @@ def create_app(*, limits: Limits | None = None, scene: SceneView | None = None,
 
     folder = web_dir or _folder("web")
     if folder.is_dir():
-        app.mount("/", StaticFiles(directory=folder, html=True), name="web")
+        app.router.routes.append(_WebMount("/", app=StaticFiles(directory=folder, html=True), name="web"))
     return app

@@ -1,71 +1,200 @@
-"""Shared pieces of the routers: spec checks, error responses, running solves off the loop."""
+"""Shared pieces of the routers: error responses, sessions, running work off the event loop.
+
+Where work runs
+---------------
+All solves run in the worker processes of :class:`~server._pool.WorkerPool` when the app's lifespan started one:
+a process hop costs the server about 0.2 ms, far less than a solve's own Python work (3-6 ms for a six-bar),
+which would otherwise hold the event loop's GIL; so the loop stays free and every core is used. Heavy requests
+(by :func:`~server._limits.estimate_work`, from ``Limits.heavy_work``), and arc-length sweeps, wait for a
+worker and take at most all workers but one, which stays for light requests: light work never queues behind
+heavy work. A worker is stopped and replaced when its client disconnects or its work overruns its limit.
+Without a pool (``Limits(processes=0)``, or an ASGI host that runs no lifespan), or when every worker is busy
+with heavy work (a pool of one), work runs in a thread of the server (at most ``Limits.workers`` at once). A
+thread cannot be stopped, so a solve in a thread whose client disconnects runs to its end; that is short for
+light work, as it is bounded by the spec's ``solver.time_limit`` (at most ``Limits.solve_seconds``).
+"""
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+import secrets
+from collections.abc import AsyncGenerator, AsyncIterator, Awaitable, Callable, Iterator
+from contextlib import aclosing
 from typing import Any, TypeVar
 
 import anyio
 from fastapi import HTTPException, Request
-from fastapi.responses import JSONResponse, Response
+from fastapi.responses import JSONResponse
+from starlette.requests import HTTPConnection
 
-from solver import Result, Spec, SpecError, load_spec, solve
+from solver import SpecError
 
-from ._limits import Limits
+from . import _jobs
+from ._jobs import check_spec, solved
+from ._limits import estimate_work
+from ._pool import Busy, JobFailed
+from ._viser import SESSION_PATTERN
+
+__all__ = ["SESSION_COOKIE", "SessionMiddleware", "check_spec", "error_response", "failure_response", "not_found",
+           "off_loop", "run_job", "session_of", "solve_for", "solved", "with_result"]
 
 T = TypeVar("T")
+SESSION_COOKIE = "cmech_session"
 
 
 def error_response(exc: SpecError, status: int = 422) -> JSONResponse:
     return JSONResponse(status_code=status, content={"detail": exc.to_list()})
 
 
-def check_spec(spec: Spec | dict[str, Any], limits: Limits) -> Spec:
-    """Validate a spec (cross references included) and apply the server's size and time limits.
-
-    Raises
-    ------
-    SpecError
-    """
-    spec = load_spec(spec)
-    problems = []
-    for name, count, most in (("joints", len(spec.joints), limits.max_joints),
-                              ("links", len(spec.links), limits.max_links),
-                              ("loads", len(spec.loads), limits.max_loads)):
-        if count > most:
-            problems.append((name, f"this server solves at most {most} {name}; the spec has {count}"))
-    if problems:
-        raise SpecError(problems)
-    budget = limits.solve_seconds
-    if spec.solver.time_limit is None or spec.solver.time_limit > budget:
-        spec = spec.model_copy(update={"solver": spec.solver.model_copy(update={"time_limit": budget})})
-    return spec
+def failure_response(exc: JobFailed) -> JSONResponse:
+    """The answer to work that ended without its result (a crash, an overrun, no free worker)."""
+    return JSONResponse(status_code=exc.status, content={"detail": [{"field": "", "message": exc.message}]})
 
 
-def solved(spec: Spec) -> Result:
-    """``solve(spec)`` with the fields along the links computed too (call it in a worker thread: they are
-    otherwise computed on first use, which would be while serializing, on the event loop)."""
-    return solve(spec).compute_link_fields()
-
-
-def with_result(head: dict[str, Any], result: Result) -> str:
-    """JSON text of ``head`` (a non-empty dict) with ``"result"`` added: the result's own JSON spliced
-    in, not parsed and dumped again (that round trip costs more than the solve for a drag)."""
+def with_result(head: dict[str, Any], result_json: str) -> str:
+    """JSON text of ``head`` (a non-empty dict) with ``"result"`` added: the result's own JSON text spliced in,
+    not parsed and dumped again (that round trip costs more than the solve for a drag)."""
     text = json.dumps(head, allow_nan=False)
-    return f'{text[:-1]}, "result": {result.model_dump_json()}}}'
+    return f'{text[:-1]}, "result": {result_json}}}'
 
 
-def result_response(result: Result) -> Response:
-    """JSON of a result (non-finite floats become null)."""
-    return Response(content=result.model_dump_json(), media_type="application/json")
-
-
-async def off_loop(request: Request, fn: Callable[..., T], *args: Any) -> T:
-    """Run ``fn(*args)`` in a worker thread, limited to ``limits.workers`` at once."""
+async def off_loop(request: HTTPConnection, fn: Callable[..., T], *args: Any) -> T:
+    """Run ``fn(*args)`` in a worker thread, limited to ``limits.workers`` at once (not cancelled when the
+    client goes away: light work only, see the module's notes)."""
     limiter: anyio.CapacityLimiter = request.app.state.limiter
     return await anyio.to_thread.run_sync(fn, *args, limiter=limiter)
 
 
+_END = object()
+
+
+async def _in_threads(conn: HTTPConnection, events: Iterator[_jobs.Event]) -> AsyncIterator[_jobs.Event]:
+    while True:
+        event = await off_loop(conn, next, events, _END)
+        if event is _END:
+            return
+        yield event
+
+
+def _disconnected(conn: HTTPConnection) -> Callable[[], Awaitable[bool]] | None:
+    if isinstance(conn, Request):
+        return conn.is_disconnected
+    return None  # (a websocket: its receive loop sees the disconnect and cancels the work)
+
+
+async def run_job(conn: HTTPConnection, name: str, *args: Any, heavy: bool, seconds: float,
+                  key: Any = None) -> AsyncGenerator[_jobs.Event, None]:
+    """The events of job ``name`` of :mod:`server._jobs`: in a worker process when ``heavy`` (waiting for one)
+    or when one is idle, else in threads (see the module's notes).
+
+    Parameters
+    ----------
+    conn : Request or WebSocket
+    name : str
+    *args
+        The job's arguments (without ``keep``: a thread keeps the result objects, a process sends text).
+    heavy : bool
+    seconds : float
+        The work's time limit; a worker process running past it (plus ``Limits.grace_seconds``) is stopped.
+    key : hashable, optional
+        Work for the same key prefers the worker process that did the last (its model cache).
+
+    Raises
+    ------
+    SpecError, JobFailed
+    """
+    pool = conn.app.state.pool
+    if pool is not None and pool.available:
+        limits = conn.app.state.limits
+        try:
+            async with aclosing(pool.run(name, (*args, False), key=key, disconnected=_disconnected(conn),
+                                         seconds=seconds + limits.grace_seconds, heavy=heavy)) as events:
+                async for event in events:
+                    yield event
+            return
+        except Busy:  # (raised before the job started: light work runs here instead)
+            pass
+    async for event in _in_threads(conn, getattr(_jobs, name)(*args, True)):
+        yield event
+
+
+def session_of(conn: HTTPConnection) -> str:
+    """The session a request belongs to (which 3D scene shows its results): set by :class:`SessionMiddleware`."""
+    return str(conn.scope.get("cmech.session", ""))
+
+
+class SessionMiddleware:
+    """Give every API request a session key, in ``scope["cmech.session"]``: the ``session`` query parameter, else
+    the ``X-Cmech-Session`` header, else the ``cmech_session`` cookie, else a new key, set as that cookie on the
+    response (so one browser keeps one session; a tab that sends its own key, e.g. from ``sessionStorage``,
+    gets its own scene). Keys that do not look like one (``[A-Za-z0-9_-]{1,64}``) are ignored."""
+
+    def __init__(self, app: Any):
+        self.app = app
+
+    @staticmethod
+    def _given(scope: dict[str, Any]) -> str:
+        """The key the request names, or ``""``."""
+        from urllib.parse import parse_qs
+
+        query = parse_qs(scope.get("query_string", b"").decode("latin-1")).get("session", [])
+        headers = dict(scope.get("headers", []))
+        cookies: dict[str, str] = {}
+        for part in headers.get(b"cookie", b"").decode("latin-1").split(";"):
+            name, _, value = part.strip().partition("=")
+            cookies.setdefault(name, value)
+        for key in (query[0] if query else "", headers.get(b"x-cmech-session", b"").decode("latin-1"),
+                    cookies.get(SESSION_COOKIE, "")):
+            if SESSION_PATTERN.fullmatch(key):
+                return key
+        return ""
+
+    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
+        if scope["type"] not in ("http", "websocket") or not scope.get("path", "").startswith("/api/"):
+            await self.app(scope, receive, send)
+            return
+        key = self._given(scope)
+        if key or scope["type"] != "http":
+            scope["cmech.session"] = key or secrets.token_urlsafe(12)
+            await self.app(scope, receive, send)
+            return
+        key = scope["cmech.session"] = secrets.token_urlsafe(12)
+        cookie = f"{SESSION_COOKIE}={key}; Path=/; SameSite=Lax; HttpOnly".encode()
+
+        async def send_with_cookie(message: dict[str, Any]) -> None:
+            if message["type"] == "http.response.start":
+                message = {**message, "headers": [*message.get("headers", []), (b"set-cookie", cookie)]}
+            await send(message)
+
+        await self.app(scope, receive, send_with_cookie)
+
+
 def not_found(what: str) -> HTTPException:
     return HTTPException(status_code=404, detail=[{"field": "", "message": what}])
+
+
+async def solve_for(conn: HTTPConnection, spec: Any) -> str:
+    """Solve ``spec`` (a :class:`~solver.Spec` or its raw JSON data) for the client of ``conn``, where its size
+    says (see the module's notes); returns the result's JSON text, and shows the result in the session's 3D
+    scene (drawn off the request path).
+
+    Raises
+    ------
+    SpecError
+        The spec is invalid (or beyond the server's limits).
+    JobFailed
+        The solve ended without a result (a crash, an overrun, no free worker, the client went away).
+    """
+    limits = conn.app.state.limits
+    session = session_of(conn)
+    heavy = estimate_work(spec) >= limits.heavy_work
+    answer: tuple[Any, ...] = ()
+    async with aclosing(run_job(conn, "solve", spec, limits, heavy=heavy, seconds=limits.solve_seconds,
+                                key=session)) as events:
+        async for event in events:
+            answer = event
+    _, text, loads, result = answer
+    scene = conn.app.state.scene
+    if scene is not None:
+        scene.show_soon(result if result is not None else text, loads, session)
+    return str(text)

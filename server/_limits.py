@@ -1,13 +1,16 @@
-"""Request, spec and time limits of the server."""
+"""Request, spec and time limits of the server, and where its work runs."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["Limits", "estimate_work"]
 
 
 @dataclass(frozen=True)
 class Limits:
-    """What one request may ask for.
+    """What one request may ask for, and which work goes to a worker process.
 
     Attributes
     ----------
@@ -19,7 +22,14 @@ class Limits:
     solve_seconds, sweep_seconds : float
         Time limit of one solve and of a whole sweep.
     workers : int
-        Solves running at once (threads off the event loop).
+        Solves running at once in threads of the server (without worker processes, see ``processes``).
+    processes : int or None
+        Worker processes that run the solves (None: one per CPU, at least one; 0: none, all work in threads).
+    heavy_work : float
+        Work (see :func:`estimate_work`) from which a request is heavy: heavy work takes at most all worker
+        processes but one, which stays free for light work.
+    grace_seconds : float
+        How long a worker process may run past its time limit before it is stopped (and replaced).
     """
 
     max_body_bytes: int = 2_000_000
@@ -30,3 +40,28 @@ class Limits:
     solve_seconds: float = 20.0
     sweep_seconds: float = 120.0
     workers: int = 2
+    processes: int | None = None
+    heavy_work: float = 40.0
+    grace_seconds: float = 5.0
+
+
+def _get(obj: Any, name: str) -> Any:
+    return obj.get(name) if isinstance(obj, dict) else getattr(obj, name, None)
+
+
+def estimate_work(spec: Any, frames: int = 1) -> float:
+    """A cheap size estimate of a solve, before any validation or model building: links times segments per
+    link, times the integration steps per segment over 100 when they are prescribed, times ``frames``.
+
+    A six-bar is 5, a 78-link ladder 78 (about 0.1 s); ``spec`` may be a :class:`~solver.Spec` or the raw
+    JSON data (anything malformed counts as light: its validation then names the field).
+    """
+    links = _get(spec, "links")
+    if not isinstance(links, list):
+        return 0.0
+    options = _get(spec, "solver")
+    segments, steps = _get(options, "segments"), _get(options, "steps")
+    per_link = float(segments) if isinstance(segments, int | float) and segments >= 1 else 1.0
+    if isinstance(steps, int | float) and steps > 100:
+        per_link *= float(steps) / 100.0
+    return len(links) * min(per_link, 1e6) * max(frames, 1)

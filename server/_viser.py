@@ -1,23 +1,40 @@
-"""The viser 3D view: joints, undeformed and deformed links, load arrows, sweep frames."""
+"""The viser 3D view: joints, undeformed and deformed links, load arrows, sweep frames; one scene per session.
+
+Every request of the API belongs to a *session* (see :func:`server._common.session_of`: a ``session`` query
+parameter, an ``X-Cmech-Session`` header, or the ``cmech_session`` cookie the server sets). ``GET /api/viser``
+gives the editor the URL of viser's client for its session, whose websocket path names the session
+(``/cmech/<session>``); each connected viser client is drawn through its own ``ClientHandle`` (scene, GUI and
+camera), so a tab sees its own results and its own sweep slider, never another session's.
+"""
 
 from __future__ import annotations
 
 import logging
+import re
 import threading
+from collections import OrderedDict
+from dataclasses import dataclass, field
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 import viser
+from viser import _messages
 
 from solver import Result
 from solver._units import LENGTH_UNITS
 
-__all__ = ["SceneView", "moment_colors"]
+__all__ = ["SESSION_PATTERN", "SceneView", "moment_colors"]
 
 GREY = (150, 150, 150)
 JOINT = (40, 40, 40)
 GROUND = (20, 90, 200)
 LOAD = (20, 160, 60)
+SESSION_PATTERN = re.compile(r"[A-Za-z0-9_-]{1,64}")
+"""What a session key may look like."""
+_PATH = re.compile(r"^/cmech/([A-Za-z0-9_-]{1,64})/?(?:\?.*)?$")
+
+log = logging.getLogger("cmech.viser")
 
 
 def moment_colors(m: np.ndarray, scale: float) -> np.ndarray:
@@ -34,112 +51,265 @@ def _segments(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.stack([pts[:-1], pts[1:]], axis=1)
 
 
+def _target(result: Result) -> tuple[np.ndarray, float]:
+    """Centre (metres, z = 0) and size of the mechanism, undeformed and deformed."""
+    f = LENGTH_UNITS.get(result.units.get("length", "m"), 1.0)
+    xs = np.concatenate([np.asarray(ln.undeformed["x"]) for ln in result.links] + [[j.x for j in result.joints]]) * f
+    ys = np.concatenate([np.asarray(ln.undeformed["y"]) for ln in result.links] + [[j.y for j in result.joints]]) * f
+    center = np.array([0.5 * (xs.min() + xs.max()), 0.5 * (ys.min() + ys.max()), 0.0])
+    return center, float(max(np.ptp(xs), np.ptp(ys), 1e-9))
+
+
+def _parsed(item: Result | str) -> Result:
+    return item if isinstance(item, Result) else Result.model_validate_json(item)
+
+
+@dataclass
+class _Session:
+    """What one session shows: its latest result (or its JSON text, parsed when drawn) and its sweep frames."""
+
+    latest: tuple[Result | str, list[dict[str, Any]]] | None = None
+    frames: list[Result | str] = field(default_factory=list)
+    framed: tuple[np.ndarray, float] | None = None  # the cameras' last target: centre, extent (m)
+
+
+@dataclass
+class _Client:
+    handle: Any  # viser.ClientHandle
+    session: str
+    slider: Any = None
+    slider_frames: list[Any] | None = None  # the frames its slider steps through
+    framed: bool = False  # its camera has been aimed at the mechanism once
+
+
 class SceneView:
-    """A viser server showing the latest result (and, after a sweep, its frames).
+    """A viser server drawing each session's latest result (and, after a sweep, its frames) for that session's
+    clients only.
 
     Parameters
     ----------
     host, port : str, int
         Where viser's own client is served (it is shown in the editor's 3D tab).
+    max_sessions : int
+        Sessions remembered (the least recently used is forgotten first; its clients keep what they show).
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8081):
+    def __init__(self, host: str = "127.0.0.1", port: int = 8081, max_sessions: int = 64):
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.host, self.port = host, self.server.get_port()
-        self._lock = threading.Lock()
-        self._frames: list[Result] = []
-        self._slider: Any = None
-        self._pending: tuple[Result, list[dict[str, Any]]] | None = None
-        self._framed: tuple[np.ndarray, float] | None = None  # the camera's last target: centre, extent (m)
+        self.max_sessions = max_sessions
+        self._lock = threading.RLock()  # sessions, clients and drawing
+        self._sessions: OrderedDict[str, _Session] = OrderedDict()
+        self._clients: dict[int, _Client] = {}
         self._wake = threading.Condition()
-        self._drawn = 0  # results drawn by the background thread (tests wait on it)
-        threading.Thread(target=self._draw_newest, name="cmech-viser", daemon=True).start()
+        self._dirty: set[tuple[str, int | None]] = set()  # (session, one client or None for all of its clients)
+        self._drawn = 0  # draw passes of the background thread (tests wait on it)
+        self.server.on_client_connect(self._connected)
+        self.server.on_client_disconnect(self._disconnected)
+        threading.Thread(target=self._draw_loop, name="cmech-viser", daemon=True).start()
 
-    def show_soon(self, result: Result, loads: list[dict[str, Any]] | None = None) -> None:
-        """Draw ``result`` on the view's own thread, off the request path; a newer result replaces one not yet
-        drawn (a live drag sends many)."""
+    # -- sessions and clients ----------------------------------------------------------------------------------
+    def _session(self, key: str) -> _Session:
+        state = self._sessions.get(key)
+        if state is None:
+            state = self._sessions[key] = _Session()
+            while len(self._sessions) > self.max_sessions:
+                self._sessions.popitem(last=False)
+        self._sessions.move_to_end(key)
+        return state
+
+    def _session_of_client(self, client: Any) -> str:
+        """The session named by the websocket path the client connected to (``/cmech/<session>``), else ``""``."""
+        try:
+            conn = self.server._websock_server._live_connections.get(client.client_id)
+            path = conn.request.path if conn is not None and conn.request is not None else ""
+        except AttributeError:  # (another viser version: every client shares the default session)
+            return ""
+        m = _PATH.match(path or "")
+        return m.group(1) if m else ""
+
+    def _connected(self, client: Any) -> None:
+        key = self._session_of_client(client)
+        with self._lock:
+            self._clients[client.client_id] = _Client(client, key)
+        self._mark(key, client.client_id)
+
+    def _disconnected(self, client: Any) -> None:
+        with self._lock:
+            self._clients.pop(client.client_id, None)
+
+    def clients(self, session: str) -> list[int]:
+        """Ids of the viser clients connected for ``session``."""
+        with self._lock:
+            return [cid for cid, c in self._clients.items() if c.session == session]
+
+    def url_for(self, session: str = "", host: str | None = None) -> str:
+        """URL of viser's client showing ``session`` (reached at ``host``, default the configured host; a
+        wildcard bind address is replaced by ``host``)."""
+        name = host if host and self.host in ("0.0.0.0", "::", "") else self.host
+        base = f"http://{name}:{self.port}"
+        if not session:
+            return base
+        return f"{base}/?websocket={quote(f'ws://{name}:{self.port}/cmech/{session}', safe=':/')}"
+
+    @property
+    def url(self) -> str:
+        """URL of viser's client for the default session."""
+        return self.url_for("")
+
+    # -- what to show ------------------------------------------------------------------------------------------
+    def show_soon(self, result: Result | str, loads: list[dict[str, Any]] | None = None, session: str = "") -> None:
+        """Show ``result`` (or its JSON text) in ``session``'s scene, drawn on the view's own thread, off the
+        request path; a newer result replaces one not yet drawn (a live drag sends many). Nothing is drawn (or
+        parsed) for a session without a connected client: its latest result waits for one."""
+        with self._lock:
+            self._session(session).latest = (result, loads or [])
+            if not any(c.session == session for c in self._clients.values()):
+                return
+        self._mark(session, None)
+
+    def show(self, result: Result | str, loads: list[dict[str, Any]] | None = None, session: str = "") -> None:
+        """Show ``result`` in ``session``'s scene now (on the calling thread)."""
+        with self._lock:
+            self._session(session).latest = (result, loads or [])
+            self._draw_session(session, None)
+
+    def show_frames(self, frames: list[Result | str], session: str = "") -> None:
+        """Show sweep frames (results or their JSON text) in ``session``'s scene, with a slider to step through
+        them (one slider per client of the session)."""
+        if not frames:
+            return
+        with self._lock:
+            state = self._session(session)
+            state.frames = list(frames)
+            state.latest = (frames[-1], [])
+            if not any(c.session == session for c in self._clients.values()):
+                return
+        self._mark(session, None)
+
+    def select_frame(self, session: str, index: int) -> None:
+        """Draw sweep frame ``index`` of ``session`` for its clients (what moving the slider does)."""
+        with self._lock:
+            state = self._session(session)
+            for c in list(self._clients.values()):
+                if c.session == session:
+                    self._draw_frame(c, state, index)
+
+    # -- drawing -----------------------------------------------------------------------------------------------
+    def _mark(self, session: str, client_id: int | None) -> None:
         with self._wake:
-            self._pending = (result, loads or [])
+            self._dirty.add((session, client_id))
             self._wake.notify()
 
-    def _draw_newest(self) -> None:
+    def _draw_loop(self) -> None:
         while True:
             with self._wake:
-                while self._pending is None:
+                while not self._dirty:
                     self._wake.wait()
-                result, loads = self._pending
-                self._pending = None
-            try:
-                self.show(result, loads)
-            except Exception:  # noqa: BLE001 - a drawing failure must not end the view's thread
-                logging.getLogger("cmech.viser").exception("drawing a result in the 3D view failed")
+                dirty, self._dirty = self._dirty, set()
+            for session, client_id in sorted(dirty, key=lambda d: (d[0], d[1] is not None, d[1] or 0)):
+                if client_id is not None and (session, None) in dirty:
+                    continue  # (drawn for all of the session's clients already)
+                try:
+                    with self._lock:
+                        self._draw_session(session, client_id)
+                except Exception:  # noqa: BLE001 - a drawing failure must not end the view's thread
+                    log.exception("drawing a result in the 3D view failed")
             with self._wake:
                 self._drawn += 1
                 self._wake.notify_all()
 
     def wait_drawn(self, count: int, timeout: float = 10.0) -> bool:
-        """Until ``count`` results have been drawn by :meth:`show_soon` (or ``timeout`` s)."""
+        """Until the view's thread has made ``count`` draw passes (or ``timeout`` s)."""
         with self._wake:
-            return self._wake.wait_for(lambda: self._drawn >= count, timeout)
+            return self._wake.wait_for(lambda: self._drawn >= count and not self._dirty, timeout)
 
     @property
-    def url(self) -> str:
-        return f"http://{self.host}:{self.port}"
+    def drawn(self) -> int:
+        """Draw passes of the view's thread so far."""
+        return self._drawn
 
-    def show(self, result: Result, loads: list[dict[str, Any]] | None = None) -> None:
-        """Replace the scene with one result (positions in metres)."""
-        with self._lock:
-            self._draw(result, loads or [])
-
-    def show_frames(self, frames: list[Result]) -> None:
-        """Show sweep frames with a slider to step through them."""
-        if not frames:
+    def _draw_session(self, session: str, client_id: int | None) -> None:
+        """Draw ``session``'s latest result (and its slider) for one of its clients or all (lock held)."""
+        state = self._sessions.get(session)
+        if state is None or state.latest is None:
             return
-        with self._lock:
-            self._frames = frames
-            if self._slider is not None:
-                self._slider.remove()
-            self._slider = self.server.gui.add_slider("sweep frame", min=0, max=len(frames) - 1, step=1,
-                                                      initial_value=len(frames) - 1)
+        item, loads = state.latest
+        result = _parsed(item)
+        state.latest = (result, loads)  # (parsed once for all clients)
+        targets = [c for cid, c in self._clients.items()
+                   if c.session == session and (client_id is None or cid == client_id)]
+        if not targets:
+            return
+        moved = self._aim(state, result)
+        for c in targets:
+            self._slider(c, state)
+            self._draw(c, result, loads, moved or not c.framed)
 
-            @self._slider.on_update
-            def _(_event: Any) -> None:
-                with self._lock:
-                    self._draw(self._frames[int(self._slider.value)], [])
+    def _slider(self, c: _Client, state: _Session) -> None:
+        """The client's sweep slider, matching its session's frames."""
+        count = len(state.frames)
+        if c.slider is not None and c.slider_frames is not state.frames:
+            c.slider.remove()
+            c.slider = None
+        if count == 0 or c.slider is not None:
+            return
+        slider = c.handle.gui.add_slider("sweep frame", min=0, max=count - 1, step=1, initial_value=count - 1)
+        c.slider, c.slider_frames = slider, state.frames
 
-            self._draw(frames[-1], [])
+        @slider.on_update
+        def _(_event: Any) -> None:
+            with self._lock:
+                self._draw_frame(c, state, int(slider.value))
 
-    def _frame_camera(self, xs: np.ndarray, ys: np.ndarray, result: Result, f: float) -> None:
-        """Aim the camera at the mechanism (undeformed and deformed, metres) from above: the initial and
-        "Reset View" pose always, the connected clients' cameras only when the mechanism moved or changed size
-        noticeably (a live edit does not pull a camera the user has turned)."""
-        dx = np.concatenate([xs, [j.x * f for j in result.joints]])
-        dy = np.concatenate([ys, [j.y * f for j in result.joints]])
-        center = np.array([0.5 * (dx.min() + dx.max()), 0.5 * (dy.min() + dy.max()), 0.0])
-        extent = float(max(np.ptp(dx), np.ptp(dy), 1e-9))
+    def _draw_frame(self, c: _Client, state: _Session, index: int) -> None:
+        if not state.frames:
+            return
+        index = min(max(index, 0), len(state.frames) - 1)
+        frame = _parsed(state.frames[index])
+        state.frames[index] = frame
+        self._draw(c, frame, [], not c.framed)
+
+    def _aim(self, state: _Session, result: Result) -> bool:
+        """The session's camera target for ``result``; True when it moved or changed size noticeably (then the
+        clients' cameras follow; a live edit does not pull a camera the user has turned)."""
+        center, extent = _target(result)
+        old = state.framed
+        state.framed = (center, extent)
+        return not (old is not None and np.linalg.norm(center - old[0]) <= 0.3 * extent
+                    and 0.7 <= extent / old[1] <= 1.4)
+
+    def _frame_camera(self, c: _Client, result: Result, move: bool) -> None:
+        """Aim the client's camera at the mechanism from above: its "Reset View" pose always, the camera itself
+        when ``move``."""
+        center, extent = _target(result)
         position = center + np.array([0.0, 0.0, 1.6 * extent])
-        cam = self.server.initial_camera
-        cam.look_at = tuple(center)
-        cam.position = tuple(position)
-        cam.up = (0.0, 1.0, 0.0)
-        old = self._framed
-        self._framed = (center, extent)
-        if old is not None and np.linalg.norm(center - old[0]) <= 0.3 * extent and 0.7 <= extent / old[1] <= 1.4:
-            return
-        for client in self.server.get_clients().values():
-            client.camera.look_at = tuple(center)
-            client.camera.position = tuple(position)
-            client.camera.up_direction = (0.0, 1.0, 0.0)
+        look = (float(center[0]), float(center[1]), float(center[2]))
+        pos = (float(position[0]), float(position[1]), float(position[2]))
+        up = (0.0, 1.0, 0.0)
+        if move:
+            c.handle.camera.position = pos  # (first: setting the position shifts the look-at point with it)
+            c.handle.camera.look_at = look
+            c.handle.camera.up_direction = up
+            c.framed = True
+        conn = getattr(c.handle, "_websock_connection", None)
+        if conn is not None:  # the client's own "Reset View" pose (viser's initial-camera messages, to it alone)
+            for msg in (_messages.SetCameraLookAtMessage(look, initial=True),
+                        _messages.SetCameraPositionMessage(pos, initial=True),
+                        _messages.SetCameraUpDirectionMessage(up, initial=True)):
+                # a slot of its own in viser's message window: it must not supersede a camera move sent with it
+                object.__setattr__(msg, "_cached_redundancy_key", f"{type(msg).__name__}_initial")
+                conn.queue_message(msg)
 
-    def _draw(self, result: Result, loads: list[dict[str, Any]]) -> None:
-        scene = self.server.scene
+    def _draw(self, c: _Client, result: Result, loads: list[dict[str, Any]], move_camera: bool) -> None:
+        scene = c.handle.scene
         f = LENGTH_UNITS.get(result.units.get("length", "m"), 1.0)
         xs = np.concatenate([np.asarray(ln.undeformed["x"]) for ln in result.links]) * f
         ys = np.concatenate([np.asarray(ln.undeformed["y"]) for ln in result.links]) * f
         extent = float(max(np.ptp(xs), np.ptp(ys), 1e-9))
         mscale = max((ln.max_abs_M for ln in result.links), default=0.0)
-        self._frame_camera(xs, ys, result, f)
-        with self.server.atomic():
+        self._frame_camera(c, result, move_camera)
+        with c.handle.atomic():
             scene.reset()
             for ln in result.links:
                 und = _segments(np.asarray(ln.undeformed["x"]) * f, np.asarray(ln.undeformed["y"]) * f)
@@ -155,7 +325,6 @@ class SceneView:
             for j in result.joints:
                 scene.add_icosphere(f"/cmech/joints/{j.id}", radius=0.012 * extent,
                                     color=GROUND if j.id in grounded else JOINT, position=(j.x * f, j.y * f, 0.0))
-            arrows = []
             for k, ld in enumerate(loads):
                 fx, fy = ld.get("Fx") or 0.0, ld.get("Fy") or 0.0
                 norm = float(np.hypot(fx, fy))
@@ -164,17 +333,8 @@ class SceneView:
                 j = result.joint(ld["joint"])
                 tip = np.array([j.x * f, j.y * f, 0.0])
                 tail = tip - 0.15 * extent * np.array([fx, fy, 0.0]) / norm
-                arrows.append((k, np.stack([tail, tip])))
-            for k, pts in arrows:
-                scene.add_arrows(f"/cmech/loads/{k}", pts[None, :, :], LOAD, shaft_radius=0.003 * extent,
-                                 head_radius=0.008 * extent, head_length=0.02 * extent)
-
-    def scene_names(self) -> list[str]:
-        """Names of the scene nodes, read through viser's scene serializer (for tests)."""
-        ser = self.server.get_scene_serializer()
-        names = [msg.get("name", "") for _, msg in ser._messages if isinstance(msg, dict)]
-        ser.serialize()
-        return [n for n in names if n]
+                scene.add_arrows(f"/cmech/loads/{k}", np.stack([tail, tip])[None, :, :], LOAD,
+                                 shaft_radius=0.003 * extent, head_radius=0.008 * extent, head_length=0.02 * extent)
 
     def stop(self) -> None:
         self.server.stop()

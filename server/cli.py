@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
-__all__ = ["serve"]
+__all__ = ["UVICORN", "serve"]
+
+UVICORN: dict[str, Any] = {"ws_per_message_deflate": False}
+"""uvicorn's options for the server: no per-message compression on the live websocket (compressing every result
+cost the event loop about 1 ms per edit; the editor's results travel over a local or fast link)."""
 
 
 def serve(args: argparse.Namespace) -> int:
@@ -24,7 +29,7 @@ def serve(args: argparse.Namespace) -> int:
     print(f"cmech editor: {url}   (API docs: {url}docs" + (f", 3D view: {scene.url})" if scene else ")"),
           flush=True)
     try:
-        uvicorn.run(app, host=args.host, port=args.port, log_level=args.log_level)
+        uvicorn.run(app, host=args.host, port=args.port, log_level=args.log_level, **UVICORN)
     finally:
         if scene is not None:
             scene.stop()

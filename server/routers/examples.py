@@ -9,6 +9,7 @@ from typing import Any
 from fastapi import APIRouter, Request
 
 from .._common import not_found
+from .._models import error_responses
 
 router = APIRouter(prefix="/api", tags=["examples"])
 
@@ -29,7 +30,7 @@ async def list_examples(request: Request) -> list[dict[str, Any]]:
     return out
 
 
-@router.get("/examples/{name}")
+@router.get("/examples/{name}", responses=error_responses(404))
 async def get_example(name: str, request: Request) -> dict[str, Any]:
     """One example spec."""
     path = _examples(request).get(name)

@@ -7,37 +7,43 @@ import json
 import math
 from typing import Any
 
-import anyio
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from solver import SpecError
 
-from .._common import check_spec, solved, with_result
+from .._common import solve_for, with_result
+from .._pool import JobFailed
 
 router = APIRouter(prefix="/api", tags=["live"])
 
 
+def _error(mid: Any, problems: list[dict[str, str]]) -> str:
+    return json.dumps({"id": mid, "error": problems})
+
+
 async def _answer(ws: WebSocket, msg: Any) -> str:
     """The JSON text answering one message."""
-    app = ws.app
     if not isinstance(msg, dict) or "spec" not in msg:
-        return json.dumps({"id": None, "error": [{"field": "", "message": 'send {"id": n, "spec": {...}}'}]})
+        return _error(None, [{"field": "", "message": 'send {"id": n, "spec": {...}}'}])
     mid = msg.get("id")
     if not isinstance(mid, int | str | None) and not (isinstance(mid, float) and math.isfinite(mid)):
         mid = None  # ids are echoed: strings and finite numbers (JSON has no NaN)
     try:
-        spec = check_spec(msg["spec"], app.state.limits)
-        result = await anyio.to_thread.run_sync(solved, spec, limiter=app.state.limiter)
+        text = await solve_for(ws, msg["spec"])
     except SpecError as exc:
-        return json.dumps({"id": mid, "error": exc.to_list()})
-    if app.state.scene is not None:
-        app.state.scene.show_soon(result, [ld.model_dump() for ld in spec.loads])  # (off the request path)
-    return with_result({"id": mid}, result)
+        return _error(mid, exc.to_list())
+    except JobFailed as exc:
+        return _error(mid, [{"field": "", "message": exc.message}])
+    return with_result({"id": mid}, text)
 
 
 @router.websocket("/live")
 async def live(ws: WebSocket) -> None:
-    """Receive ``{"id", "spec"}`` messages; answer the newest with ``{"id", "result"}`` or ``{"id", "error"}``."""
+    """Receive ``{"id", "spec"}`` messages; answer the newest with ``{"id", "result"}`` or ``{"id", "error"}``.
+
+    A heavy edit runs in a worker process, which is stopped when the client disconnects (the receiving loop
+    sees it and cancels the work); a light one runs in a thread (milliseconds, bounded by its time limit).
+    """
     await ws.accept()
     limit = ws.app.state.limits.max_body_bytes
     latest: list[Any] = []
@@ -84,3 +90,4 @@ async def live(ws: WebSocket) -> None:
         pass
     finally:
         worker.cancel()
+        await asyncio.gather(worker, return_exceptions=True)

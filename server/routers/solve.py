@@ -2,40 +2,48 @@
 
 from __future__ import annotations
 
+from contextlib import aclosing
 from typing import Any
 
 from fastapi import APIRouter, Request
 from fastapi.responses import JSONResponse, Response
 
-from solver import Result, Spec, SpecError, build_model, format_table, table_dict
+from solver import Result, Spec, SpecError
 
-from .._common import check_spec, error_response, off_loop, result_response, solved
+from .._common import error_response, failure_response, run_job, session_of, solve_for
+from .._limits import estimate_work
+from .._models import error_responses
+from .._pool import JobFailed
 
 router = APIRouter(prefix="/api", tags=["solve"])
 
-ERRORS: dict[int | str, dict[str, Any]] = {422: {"description": "invalid spec: [{field, message}]"}}
+ERRORS = error_responses(400, 413, 422, 500, 503)
 
 
 @router.post("/solve", response_model=Result, responses=ERRORS)
 async def solve_spec(spec: Spec, request: Request) -> Response:
     """Solve a mechanism; a solve that does not converge is a 200 result with ``status: failed``."""
     try:
-        checked = check_spec(spec, request.app.state.limits)
-        result = await off_loop(request, solved, checked)
+        text = await solve_for(request, spec)
     except SpecError as exc:
         return error_response(exc)
-    scene = request.app.state.scene
-    if scene is not None:
-        scene.show_soon(result, [ld.model_dump() for ld in checked.loads])  # (off the request path)
-    return result_response(result)
+    except JobFailed as exc:
+        return failure_response(exc)
+    return Response(content=text, media_type="application/json")
 
 
 @router.post("/tables", responses=ERRORS)
 async def tables(spec: Spec, request: Request) -> Response:
     """The GCM constraint table: text in the thesis' notation plus the equations as data."""
+    limits = request.app.state.limits
+    data: dict[str, Any] = {}
     try:
-        checked = check_spec(spec, request.app.state.limits)
-        model = await off_loop(request, build_model, checked)
+        async with aclosing(run_job(request, "tables", spec, limits, heavy=estimate_work(spec) >= limits.heavy_work,
+                                    seconds=limits.solve_seconds, key=session_of(request))) as events:
+            async for event in events:
+                data = event[1]
     except SpecError as exc:
         return error_response(exc)
-    return JSONResponse({"text": format_table(model), **table_dict(model)})
+    except JobFailed as exc:
+        return failure_response(exc)
+    return JSONResponse(data)

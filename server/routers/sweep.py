@@ -3,100 +3,78 @@
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import AsyncIterator
-from typing import Annotated, Any, Literal
+from typing import Any
 
 from fastapi import APIRouter, Request
 from fastapi.responses import Response, StreamingResponse
-from pydantic import BaseModel, ConfigDict, Field
 
-from solver import Result, Spec, SpecError, SweepResult, arclength_sweep, iter_sweep, plan_sweep, sweep_table
+from solver import SpecError
 
-from .._common import check_spec, error_response, off_loop, with_result
+from .._common import error_response, failure_response, run_job, session_of
+from .._jobs import Event, frame_line
+from .._limits import estimate_work
+from .._models import SweepRequest, error_responses
+from .._pool import Abandoned, JobFailed
 
 router = APIRouter(prefix="/api", tags=["sweep"])
-
-
-class SweepRequest(BaseModel):
-    """A sweep of one load value of ``spec``."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    spec: Spec
-    load: int | None = None
-    joint: str | None = None
-    field: Literal["Fx", "Fy", "M", "dx", "dy", "rotation"]
-    start: float = 0.0
-    stop: float
-    steps: Annotated[int, Field(ge=2, le=5000)] = 50
-    arclength: bool = False
 
 
 def _line(obj: dict[str, Any]) -> bytes:
     return (json.dumps(obj, allow_nan=False) + "\n").encode()
 
 
-def _frame_line(index: int, total: int, value: float, frame: Result) -> bytes:
-    return (with_result({"type": "frame", "index": index, "total": total, "value": value}, frame) + "\n").encode()
+def _error_line(message: str) -> bytes:
+    return _line({"type": "error", "detail": [{"field": "", "message": message}]})
 
 
-def _done(joint: str, field: str, values: list[float], columns: list[str], table: Any, elapsed: float,
-          **extra: Any) -> bytes:
-    return _line({"type": "done", "joint": joint, "field": field, "values": values, "columns": columns,
-                  "table": [[float(x) if x == x else None for x in row] for row in table], "elapsed": elapsed,
-                  **extra})
-
-
-def _with_fields(res: SweepResult) -> SweepResult:
-    """The fields along the links of every frame computed (in the worker thread, not while streaming)."""
-    for fr in res.frames:
-        fr.compute_link_fields()
-    return res
-
-
-async def _replay(res: SweepResult) -> AsyncIterator[bytes]:
-    for k, (value, fr) in enumerate(zip(res.values, res.frames, strict=True)):
-        yield _frame_line(k, len(res.frames), float(value), fr)
-    yield _done(res.joint, res.load_field, res.values.tolist(), res.columns, res.table, res.elapsed,
-                turning_points=res.turning_points, message=res.message)
-
-
-@router.post("/sweep", responses={200: {"content": {"application/x-ndjson": {}}}, 422: {"description": "invalid"}})
+@router.post("/sweep", responses={200: {"content": {"application/x-ndjson": {}},
+                                        "description": 'NDJSON: {"type": "frame", ...} lines, then one '
+                                                       '{"type": "done", ...} (or {"type": "error", ...})'},
+                                  **error_responses(400, 413, 422, 500, 503)})
 async def sweep_stream(body: SweepRequest, request: Request) -> Response:
-    """Stream ``{"type": "frame", ...}`` lines, then ``{"type": "done", ...}``."""
+    """Stream ``{"type": "frame", ...}`` lines, then ``{"type": "done", ...}``.
+
+    Arc-length sweeps, and sweeps whose frames add up to heavy work, run in a worker process (stopped when the
+    client goes away or the sweep overruns ``sweep_seconds``); others run frame by frame in threads, checking
+    between frames whether the client is still there.
+    """
     limits = request.app.state.limits
+    session = session_of(request)
+    heavy = body.arclength or estimate_work(body.spec, frames=body.steps) >= limits.heavy_work
+    events = run_job(request, "sweep", body, limits, heavy=heavy, key=session,
+                     seconds=limits.sweep_seconds + 2 * limits.solve_seconds)
     try:
-        if body.steps > limits.max_sweep_steps:
-            raise SpecError([("steps", f"this server sweeps at most {limits.max_sweep_steps} steps")])
-        spec = check_spec(body.spec, limits)
-        if body.arclength:
-            traced = await off_loop(request, lambda: _with_fields(arclength_sweep(
-                spec, field=body.field, stop=body.stop, steps=body.steps, start=body.start, load=body.load,
-                joint=body.joint, max_steps=limits.max_sweep_steps)))
-            return StreamingResponse(_replay(traced), media_type="application/x-ndjson")
-        plan = await off_loop(request, lambda: plan_sweep(spec, field=body.field, stop=body.stop, steps=body.steps,
-                                                          start=body.start, load=body.load, joint=body.joint))
+        await anext(events)  # ("start", None): planned (invalid input has raised)
     except SpecError as exc:
+        await events.aclose()
         return error_response(exc)
+    except JobFailed as exc:
+        await events.aclose()
+        return failure_response(exc)
+    scene = request.app.state.scene
 
-    async def frames() -> AsyncIterator[bytes]:
-        t0 = time.perf_counter()
-        it = iter_sweep(plan)
-        done: list[Result] = []
-        for k, value in enumerate(plan.values):
-            if await request.is_disconnected():
-                return
-            if time.perf_counter() - t0 > limits.sweep_seconds:
-                yield _line({"type": "error", "detail": [{"field": "steps", "message":
-                             f"sweep stopped after {limits.sweep_seconds:g} s at step {k}"}]})
-                return
-            fr = await off_loop(request, lambda: next(it).compute_link_fields())
-            done.append(fr)
-            yield _frame_line(k, len(plan.values), float(value), fr)
-        columns, table = sweep_table(plan.spec, done)
-        scene = request.app.state.scene
-        if scene is not None:
-            scene.show_frames(done)
-        yield _done(plan.joint, plan.load_field, plan.values.tolist(), columns, table, time.perf_counter() - t0)
+    async def lines() -> AsyncIterator[bytes]:
+        shown: list[Any] = []
+        event: Event
+        try:
+            async for event in events:
+                kind = event[0]
+                if kind == "frame":
+                    yield frame_line(event[1], event[2])
+                    if scene is not None:
+                        shown.append(event[3] if event[3] is not None else event[2])
+                else:
+                    yield _line(event[1])
+                    if kind == "done" and scene is not None:
+                        scene.show_frames(shown, session)
+                if await request.is_disconnected():
+                    return
+        except Abandoned:
+            return
+        except (SpecError, JobFailed) as exc:
+            yield _error_line(str(exc))
+        finally:
+            await events.aclose()
 
-    return StreamingResponse(frames(), media_type="application/x-ndjson")
+    return StreamingResponse(lines(), media_type="application/x-ndjson")

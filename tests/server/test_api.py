@@ -1,22 +1,19 @@
 """REST and WebSocket API (TestClient, no network)."""
 
 import json
-import sys
-from pathlib import Path
 
+import jsonschema_rs
 import pytest
 from fastapi.testclient import TestClient
+from specs import EXAMPLES, cantilever, sixbar
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from specs import EXAMPLES, cantilever, sixbar  # noqa: E402
-
-from server import Limits, create_app  # noqa: E402
-from solver import solve  # noqa: E402
+from server import Limits, create_app
+from solver import solve
 
 
 @pytest.fixture(scope="module")
 def client():
-    with TestClient(create_app(limits=Limits(max_body_bytes=200_000, max_sweep_steps=200))) as c:
+    with TestClient(create_app(limits=Limits(max_body_bytes=200_000, max_sweep_steps=200, processes=1))) as c:
         yield c
 
 
@@ -212,3 +209,72 @@ def test_live_websocket_survives_binary_deep_and_huge_number_frames(client):
         ws.send_text(json.dumps({"id": 7, "spec": cantilever()}))
         answer = ws.receive_json()
         assert answer["id"] == 7 and answer["result"]["status"] == "converged"
+
+
+NOT_JSON = [
+    (b"not json", "not valid JSON"),
+    (b'{"joints": [', "not valid JSON"),
+    (b'{"name": "\xff"}', "not UTF-8"),
+    (b"[" * 100_000 + b"]" * 100_000, "nested too deeply"),
+    (b'{"joints": ' + b"9" * 5000 + b"}", "not usable JSON"),
+    (b'{"name": "x", "reference": ' + b'{"a": ' * 3000 + b"1" + b"}" * 3000 + b"}", "nested too deeply"),
+    (b"", "required"),
+    (b"[]", "JSON object"),
+    (b"null", "JSON object"),
+]
+
+
+@pytest.mark.parametrize("route", ["/api/solve", "/api/tables", "/api/sweep"])
+@pytest.mark.parametrize(("body", "why"), NOT_JSON, ids=[f"body{k}" for k in range(len(NOT_JSON))])
+def test_bodies_that_are_not_json_get_a_field_error(client, route, body, why):
+    # never a 500 or a dropped connection: a 400 (unparsable) or 422 in the one error format, saying why
+    r = client.post(route, content=body, headers={"content-type": "application/json"})
+    assert r.status_code in (400, 422), r.text[:300]
+    detail = r.json()["detail"]
+    assert isinstance(detail, list) and set(detail[0]) == {"field", "message"}, detail
+    assert why in detail[0]["message"], detail
+
+
+def test_a_body_sent_as_another_content_type_is_a_clear_422(client):
+    r = client.post("/api/solve", content=json.dumps(cantilever()), headers={"content-type": "text/plain"})
+    assert r.status_code == 422 and "Content-Type: application/json" in r.json()["detail"][0]["message"]
+
+
+def test_methods_and_paths_the_api_does_not_have(client):
+    # the router answers for /api/...: 405 with the route's Allow header, 404 in the error format
+    for method in ("OPTIONS", "GET", "PUT", "DELETE"):
+        r = client.request(method, "/api/solve")
+        assert r.status_code == 405 and r.headers["allow"] == "POST", (method, r.status_code, r.headers)
+        assert r.json()["detail"][0]["message"] == "Method Not Allowed"
+    r = client.request("POST", "/api/examples")
+    assert r.status_code == 405 and "GET" in r.headers["allow"]
+    r = client.get("/api/nope")
+    assert r.status_code == 404 and r.json() == {"detail": [{"field": "", "message": "Not Found"}]}
+    assert client.get("/").status_code == 200  # (the editor is still served)
+    assert client.get("/no-such-file.js").status_code == 404
+
+
+def test_the_schema_states_ei_or_section():
+    openapi = create_app(limits=Limits(processes=0)).openapi()
+    validator = jsonschema_rs.validator_for({"$ref": "#/components/schemas/Link",
+                                             "components": openapi["components"]})
+    base = {"id": "L1", "start": "J1", "end": "J2"}
+    assert validator.is_valid({**base, "EI": 1.0})
+    assert validator.is_valid({**base, "section": {"E": 2e11, "b": 0.01, "h": 0.001}})
+    assert validator.is_valid({**base, "rigid": True})
+    assert not validator.is_valid(base)
+    assert not validator.is_valid({**base, "EI": None})
+    assert not validator.is_valid({**base, "EI": 1.0, "section": {"E": 2e11, "b": 0.01, "h": 0.001}})
+    for body in ({**base, "EI": 1.0}, base):  # the solver agrees
+        spec = {**cantilever(), "links": [body]}
+        with TestClient(create_app(limits=Limits(processes=0))) as c:
+            assert c.post("/api/solve", json=spec).status_code == (200 if "EI" in body else 422)
+    spec_schema = create_app(limits=Limits(processes=0)).openapi()  # (and /api/schema too)
+    assert spec_schema["components"]["schemas"]["Link"]["anyOf"]
+    with TestClient(create_app(limits=Limits(processes=0))) as c:
+        assert c.get("/api/schema").json()["$defs"]["Link"]["anyOf"]
+
+
+def test_every_404_is_documented(client):
+    paths = client.get("/openapi.json").json()["paths"]
+    assert "404" in paths["/api/examples/{name}"]["get"]["responses"]
