@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic import ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ._base import SpecModel
 from ._expr import ExprError, parse_formula
@@ -317,8 +317,19 @@ class LineLoad(_Base):
         return self
 
 
+_LINK_RULE: dict[str, Any] = {  # what _stiffness checks, stated in the JSON Schema too
+    "anyOf": [{"required": ["EI"], "properties": {"EI": {"type": "number"}}},
+              {"required": ["section"], "properties": {"section": {"type": "object"}}},
+              {"required": ["rigid"], "properties": {"rigid": {"const": True}}}],
+    "not": {"required": ["EI", "section"], "properties": {"EI": {"type": "number"}, "section": {"type": "object"}}},
+}
+
+
 class Link(_Base):
-    """A slender link from joint ``start`` (u = 0) to joint ``end`` (u = 1)."""
+    """A slender link from joint ``start`` (u = 0) to joint ``end`` (u = 1): ``EI`` or a ``section`` (not
+    both), or ``rigid``."""
+
+    model_config = ConfigDict(json_schema_extra=_LINK_RULE)
 
     id: Annotated[str, Field(pattern=_ID_PATTERN)]
     start: str
