@@ -10,6 +10,7 @@ own ``__pycache__`` are removed.  ``NUMBA_CACHE_DIR`` set by the user wins.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -25,6 +26,7 @@ STALE_AGE = 3600.0  # s: cache directories of older sources are removed after th
 COMPILED_MODULES = ("_kernel.py", "_series.py", "_shooting.py", "_newton.py", "_continuation.py", "_post.py")
 
 
+@functools.cache
 def _source_tag() -> str:
     """``numba-`` and a digest of the compiled modules' sources."""
     here = Path(__file__).resolve().parent

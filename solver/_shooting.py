@@ -417,6 +417,10 @@ class Problem:
                           self.match_rows.astype(np.int64), match_cols.astype(np.int64), J0, B_end, end_rows,
                           self.end_cols.astype(np.int64), self.band, sparse_rows, line_terms, line_data, fol_terms,
                           fol_data, J0B)
+        self._setup_flow_args()
+
+    def _setup_flow_args(self) -> None:
+        """The compiled flow's argument tuple (what depends on the steps and the link models)."""
         tab = self.disc.tableau
         gn, gw = gauss_rule(DEFAULT_GAUSS_POINTS if tab.series else 1)
         curv = np.ascontiguousarray(self.aux[:, 0, 0, 0]) if len(self.el) else np.zeros(0)
@@ -426,6 +430,20 @@ class Problem:
                            np.ascontiguousarray(self.rigid_chord.real), np.ascontiguousarray(self.rigid_chord.imag),
                            self.rigid_kappa0, self.rigid_turn, self.seg_H0, self.seg_pressure,
                            np.ascontiguousarray(self.rigid_C.real), np.ascontiguousarray(self.rigid_C.imag))
+
+    def sibling(self, disc: Discretization) -> Problem:
+        """The problem of another discretization with the same segments: the Jacobian's structure (index
+        arrays, constant part, band layout) is shared, only the flow's data is built again."""
+        if disc.segments != self.disc.segments:
+            return Problem(self.model, disc)
+        new = object.__new__(Problem)
+        new.__dict__.update(self.__dict__)
+        new.disc = disc
+        new._memo, new._memo_lock = {}, threading.Lock()
+        new._guess = new._layout = new._zero = new._doubled = None
+        new._setup_elastic()
+        new._setup_flow_args()
+        return new
 
     def _nonlinear_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The compiled assembly's line load and follower terms (see :func:`_assemble`) and their
@@ -1264,7 +1282,8 @@ def problem_for(model: Model, disc: Discretization) -> Problem:
     cache = model.problems
     prob = cache.get(key)
     if prob is None:
-        prob = Problem(model, disc)
+        kin = next((p for p in list(cache.values()) if p.disc.segments == disc.segments), None)
+        prob = kin.sibling(disc) if kin is not None else Problem(model, disc)
         with _PROBLEMS_LOCK:  # server threads may solve the same model at once
             if len(cache) >= PROBLEM_CACHE:
                 cache.pop(next(iter(cache)), None)

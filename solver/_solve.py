@@ -495,12 +495,17 @@ WARM_UP_STAGES = ("the load continuation and its error estimate", "the link fiel
                   "the Newton iteration of warm starts", "the separate step-doubling check")
 _warm_lock = threading.Lock()
 _warm_done = False
+_marker_seen = False  # (once seen, a process need not look again)
 
 
 def kernels_compiled() -> bool:
     """Whether numba's on-disk cache holds every kernel of these sources (a solve then only loads them)."""
+    global _marker_seen
+    if _warm_done or _marker_seen:
+        return True
     marker = compiled_marker()
-    return _warm_done or (marker is not None and marker.exists())
+    _marker_seen = marker is not None and marker.exists()
+    return _marker_seen
 
 
 def warm_up(progress: Callable[[int, int, str], None] | None = None, *, load: bool = True) -> None:
