@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -247,17 +248,25 @@ class DynamicProblem:
         self.cols = np.concatenate(cols).astype(np.int64)
         self.flat = self.rows * self.n + self.cols
 
-    def solve_linear(self, J: np.ndarray | scipy.sparse.csc_matrix, G: np.ndarray) -> np.ndarray | None:
-        """``J^-1 G`` (None where ``J`` is singular)."""
+    def factor(self, J: np.ndarray | scipy.sparse.csc_matrix) -> Any:
+        """An LU factorization of ``J`` (None where it is singular)."""
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error", scipy.linalg.LinAlgWarning)  # (an exactly singular pivot)
                 if isinstance(J, np.ndarray):
-                    lu = scipy.linalg.lu_factor(J, check_finite=False)
-                    dz = scipy.linalg.lu_solve(lu, G, check_finite=False)
-                else:
-                    dz = scipy.sparse.linalg.splu(J).solve(G)
+                    return scipy.linalg.lu_factor(J, check_finite=False)
+                return scipy.sparse.linalg.splu(J)
         except (RuntimeError, ValueError, np.linalg.LinAlgError, scipy.linalg.LinAlgWarning):
             return None
+
+    @staticmethod
+    def solve_factored(lu: Any, G: np.ndarray) -> np.ndarray | None:
+        """``J^-1 G`` from :meth:`factor`'s result (None when not finite)."""
+        dz = scipy.linalg.lu_solve(lu, G, check_finite=False) if isinstance(lu, tuple) else lu.solve(G)
         return dz if np.all(np.isfinite(dz)) else None
+
+    def solve_linear(self, J: np.ndarray | scipy.sparse.csc_matrix, G: np.ndarray) -> np.ndarray | None:
+        """``J^-1 G`` (None where ``J`` is singular)."""
+        lu = self.factor(J)
+        return None if lu is None else self.solve_factored(lu, G)
 

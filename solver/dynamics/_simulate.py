@@ -33,6 +33,8 @@ DEFAULT_SEGMENTS = 4     # shooting segments per link (solver.segments overrides
 DEFAULT_STEPS = 8        # Runge-Kutta steps per segment (solver.steps overrides)
 DEFAULT_INTEGRATOR = "rk4"  # its stage nodes carry the motion (solver.integrator overrides)
 MAX_NEWTON = 25          # iterations per time step
+CHORD_MAX = 8            # chord iterations (the last factorization) before Newton's own
+CHORD_CONTRACTION = 0.25  # ... each of which must shrink the residual at least this much
 RESIDUAL_FACTOR = 1e-3   # a step converges at max|G| <= RESIDUAL_FACTOR * solver.tol (1 + max|state|) (scaled)
 BACKTRACK = 0.5
 MIN_DAMPING = 2.0**-10
@@ -58,6 +60,7 @@ class _Setup:
     z0: np.ndarray
     mass_weight: np.ndarray              # (masses, 2) weight of the point masses (scaled)
     models: dict[str, str]
+    chord: tuple[float, Any] | None = None  # (alpha, LU) of the last full Newton iteration
 
 
 def _twin(spec: Spec) -> tuple[dict[str, Any], int, list[tuple[str, int]]]:
@@ -238,37 +241,59 @@ def _loads_at(st: _Setup, t: float) -> np.ndarray:
 
 def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.ndarray, mass_beta: np.ndarray,
             tol: float) -> tuple[np.ndarray, bool, int, float, tuple | None]:
-    """Damped Newton on one time step from ``z``: ``(z, converged, iterations, residual, flow)`` with
-    ``flow`` the recorded flow at the answer (``(y1, nodes, integrals)``, None unless converged).
+    """Newton on one time step from ``z``: ``(z, converged, iterations, residual, flow)`` with ``flow`` the
+    recorded flow at the answer (``(y1, nodes, integrals)``, None unless converged).
 
+    The Jacobian changes little from one step to the next: the factorization of the last full Newton
+    iteration at the same ``alpha`` is tried first (chord iterations, each a flow and a back substitution),
+    as long as every one shrinks the residual by :data:`CHORD_CONTRACTION`; then damped Newton takes over.
     A trial point is evaluated without sensitivities (and with the nodes recorded): when it converges, that
-    is the answer; otherwise its sensitivities follow."""
+    is the answer."""
     dyn = st.dyn
 
-    def residual(zz: np.ndarray) -> tuple[float, float, tuple | None]:
+    def residual(zz: np.ndarray) -> tuple[float, float, tuple | None, np.ndarray | None]:
         y1, _, nodes, integrals, ok = dyn.flow(zz, beta, alpha, sens=False, record=True)
         if not np.all(ok):
-            return math.inf, math.inf, None
+            return math.inf, math.inf, None, None
         G, _ = dyn.residual_jacobian(zz, y1, _NO_S, w, alpha, mass_beta, st.mass_weight, jac=False)
-        return float(np.max(np.abs(G))), tol * (1.0 + float(np.max(np.abs(y1)))), (y1, nodes, integrals)
+        return float(np.max(np.abs(G))), tol * (1.0 + float(np.max(np.abs(y1)))), (y1, nodes, integrals), G
 
-    res, tol_z, rec = residual(z)
+    res, tol_z, rec, G = residual(z)
     if res <= tol_z:
         return z, True, 0, res, rec
-    for it in range(1, MAX_NEWTON + 1):
+    its = 0
+    cached = st.chord
+    if cached is not None and cached[0] == alpha:
+        for _ in range(CHORD_MAX):
+            if G is None:
+                break
+            dz = dyn.solve_factored(cached[1], G)
+            if dz is None:
+                break
+            trial = z - dz
+            r_t, tol_t, rec_t, G_t = residual(trial)
+            its += 1
+            if not r_t <= CHORD_CONTRACTION * res:
+                break
+            z, res, tol_z, rec, G = trial, r_t, tol_t, rec_t, G_t
+            if res <= tol_z:
+                return z, True, its, res, rec
+    for it in range(its + 1, its + MAX_NEWTON + 1):
         y1, S, _, _, ok = dyn.flow(z, beta, alpha, sens=True)
         if not np.all(ok):
             return z, False, it, math.inf, None
         G, J = dyn.residual_jacobian(z, y1, S, w, alpha, mass_beta, st.mass_weight)
-        dz = dyn.solve_linear(J, G) if J is not None else None
+        lu = dyn.factor(J) if J is not None else None
+        dz = dyn.solve_factored(lu, G) if lu is not None else None
         if dz is None:
             return z, False, it, res, None
+        st.chord = (alpha, lu)
         if float(np.max(np.abs(dz))) <= ROUNDING_STEP * (1.0 + float(np.max(np.abs(z)))):
             return z, True, it, res, rec  # (the correction is at rounding level: as converged as the data allow)
         b = 1.0
         while b >= MIN_DAMPING:
             trial = z - b * dz
-            r_t, tol_t, rec_t = residual(trial)
+            r_t, tol_t, rec_t, _ = residual(trial)
             if r_t < res or (b == 1.0 and r_t <= 10 * res and it == 1):
                 z, res, tol_z, rec = trial, r_t, tol_t, rec_t
                 break
@@ -278,7 +303,7 @@ def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.nda
             return z, res <= ROUNDING_FACTOR * tol_z, it, res, rec
         if res <= tol_z:
             return z, True, it, res, rec
-    return z, False, MAX_NEWTON, res, None
+    return z, False, its + MAX_NEWTON, res, None
 
 
 def _node_state(nodes: np.ndarray) -> np.ndarray:
