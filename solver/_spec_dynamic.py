@@ -90,11 +90,16 @@ def time_function(value: Any, where: str, end: float = 1.0) -> TimeFunction:
 
 
 class TimeGrid(SpecModel):
-    """Time stepping: ``end`` and ``step`` in s; every ``output_every``-th step is an output frame."""
+    """Time stepping: ``end`` and ``step`` in s; every ``output_every``-th step is an output frame.
+
+    ``tol`` (optional) makes the steps adaptive: each step's local error estimate (Zienkiewicz and Xie's
+    ``(beta - 1/6) dt^2 |a_k+1 - a_k|`` over the mass nodes, relative to the model's reference length)
+    stays below it; ``step`` is then the first and the largest step."""
 
     end: Annotated[float, Field(gt=0)]
     step: Annotated[float, Field(gt=0)]
     output_every: Annotated[int, Field(ge=1, le=100_000)] = 1
+    tol: Annotated[float, Field(gt=0, le=0.1)] | None = None
 
     @model_validator(mode="after")
     def _count(self) -> TimeGrid:

@@ -9,6 +9,7 @@ accelerations, the energies -> frames (:mod:`._history`).
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Iterator
@@ -21,7 +22,7 @@ from .._model import Model, build_model
 from .._shooting import Discretization, Problem, problem_for
 from .._solve import solve_model
 from .._spec import Spec, SpecError, load_spec
-from .._spec_dynamic import TimeFunction
+from .._spec_dynamic import MAX_TIME_STEPS, TimeFunction
 from .._threads import small_system_threads
 from ._history import ENERGY_FIELDS, Frame, History
 from ._newmark import NewmarkStep
@@ -39,6 +40,7 @@ RESIDUAL_FACTOR = 1e-3   # a step converges at max|G| <= RESIDUAL_FACTOR * solve
 BACKTRACK = 0.5
 MIN_DAMPING = 2.0**-10
 _NO_S = np.zeros((0, 6, 6))  # (a residual without the Jacobian needs no sensitivities)
+MIN_STEP_FRACTION = 1e-6  # an adaptive step below this fraction of dynamics.time.step fails the run
 MAX_SPLITS = 4           # a step that does not converge is halved this often at most
 PREDICTOR_ORDER = 3      # points of the extrapolation that starts every step (3: quadratic)
 ROUNDING_FACTOR = 100.0  # a step whose residual cannot decrease within this factor of tol counts as converged
@@ -597,37 +599,63 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None) 
     # (the state starts without acceleration: exact for an unloaded start or a load that starts from zero; a
     # load released at once (a preload) makes the first step's energy err by O(dt), see History)
     conv, its, res = True, 0, 0.0
-    for step in range(1, n_steps + 1):
-        t_new = min(step * tg.step, tg.end)
+    dt, step, rejected, dts = tg.step, 0, 0, []
+    adaptive = tg.tol is not None
+    beta_n = 0.5 * a2 - 1.0 / 6.0  # (the leading error term of Newmark's displacement)
+    while mo.t < tg.end * (1.0 - 1e-12):
+        t_new = min(mo.t + dt, tg.end) if adaptive else min((step + 1) * tg.step, tg.end)
         if time.perf_counter() > deadline:
             hist.status, hist.message = "failed", (
-                f"time limit ({spec.solver.time_limit:g} s) reached at t = {mo.t:.6g} s after {step - 1} steps; "
+                f"time limit ({spec.solver.time_limit:g} s) reached at t = {mo.t:.6g} s after {step} steps; "
                 "set solver.time_limit null for longer runs")
             break
-        if conv:
-            try:
-                with small_system_threads(dyn.n):  # (not across a yield: the caller's own work keeps its BLAS)
-                    conv, its, res = _advance(st, mo, t_new, a1, a2, sigma, tol)
-            except _LoadNotFinite as exc:
-                hist.status, hist.message = "failed", f"{exc} (in the step to t = {t_new:.6g} s)"
-                break
+        if adaptive and (step + rejected >= MAX_TIME_STEPS or dt < tg.step * MIN_STEP_FRACTION):
+            hist.status, hist.message = "failed", (
+                f"the adaptive time step fell to {dt:.3g} s at t = {mo.t:.6g} s after {step} steps ({rejected} "
+                "rejected): loosen dynamics.time.tol, or look for a load that jumps")
+            break
+        before = copy.copy(mo)
+        try:
+            with small_system_threads(dyn.n):  # (not across a yield: the caller's own work keeps its BLAS)
+                conv, its, res = _advance(st, mo, t_new, a1, a2, sigma, tol)
+        except _LoadNotFinite as exc:
+            hist.status, hist.message = "failed", f"{exc} (in the step to t = {t_new:.6g} s)"
+            break
+        if adaptive and tg.tol is not None:
+            h = t_new - before.t
+            est = abs(beta_n) * h * h * float(np.max(np.abs(mo.acc[..., :2] - before.acc[..., :2]), initial=0.0))
+            eta = est / tg.tol
+            if not conv or eta > 1.0:
+                mo = before
+                rejected += 1
+                dt = h * (0.25 if not conv else max(0.2, 0.9 * eta ** (-1.0 / 3.0)))
+                conv = True
+                continue
+            dts.append(h)
+            dt = min(tg.step, h * min(2.0, 0.9 * max(eta, 1e-12) ** (-1.0 / 3.0)))
         if not conv:
             hist.status, hist.message = "failed", (f"the step to t = {t_new:.6g} s did not converge (residual "
                                                    f"{res:.2e} after {its} iterations)" + _hint(st, t_new - mo.t,
                                                                                                a2, sigma, a1))
             break
+        step += 1
         energy = {**mo.energy, "work_loads": mo.work_loads, "work_prescribed": mo.work_prescribed,
                   "balance_error": _total(mo.energy) - total0 - mo.work_loads - mo.work_prescribed}
         times.append(mo.t)
         for name in ENERGY_FIELDS:
             series[name].append(energy[name])
         hist.steps = step
-        if step % tg.output_every == 0 or step == n_steps:
+        if step % tg.output_every == 0 or mo.t >= tg.end * (1.0 - 1e-12):
             hist.frames.append(frame := _frame(st, mo.t, mo.z, mo.y1, mo.nodes, energy, its, res))
             yield frame
     else:
-        hist.message = (f"{n_steps} Newmark steps (a1 = {a1:.4g}, a2 = {a2:.4g}) of {tg.step:g} s to t = "
-                        f"{tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step")
+        if adaptive:
+            hist.message = (f"{step} adaptive Newmark steps (a1 = {a1:.4g}, a2 = {a2:.4g}; {rejected} rejected, "
+                            f"dt {min(dts, default=dt):.3g} to {max(dts, default=dt):.3g} s, local error below "
+                            f"{tg.tol:g}) to t = {tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step")
+        else:
+            hist.message = (f"{n_steps} Newmark steps (a1 = {a1:.4g}, a2 = {a2:.4g}) of {tg.step:g} s to t = "
+                            f"{tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step")
     hist.times = np.array(times)
     hist.energy = {k: np.array(v) for k, v in series.items()}
     hist.time = time.perf_counter() - t_wall

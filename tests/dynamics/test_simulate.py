@@ -281,3 +281,20 @@ def test_reactions_balance_the_motion_of_a_rigidly_hanging_weight():
     weight = (m0 + RHO_A * L) * 9.81
     assert Fy == pytest.approx(weight, rel=1e-6) and abs(Fx) < 1e-9 * weight
     assert max(hist.energy["kinetic_y"]) < 1e-12 * hist.energy["strain"][0]
+
+
+def test_adaptive_steps_meet_their_tolerance():
+    # the local error estimate drives the steps: a tighter tol takes more steps and leaves only the mass
+    # lumping's error (0.45 / N^2, N = 32 nodes) in the first frequency
+    out = {}
+    for tol in (1e-6, 1e-8):
+        spec = cantilever(4 * T1, T1 / 10, preload=[{"joint": "B", "Fy": 1e-3}])
+        spec["dynamics"]["time"]["tol"] = tol
+        hist = simulate(spec)
+        assert hist.completed and "adaptive" in hist.message, hist.message
+        t, xy = hist.joint_track("B")
+        out[tol] = (hist.steps, fitted_frequencies(t, xy[:, 1], [OMEGA1, 6.27 * OMEGA1])[0] / OMEGA1 - 1)
+        assert np.all(np.diff(hist.times) > 0) and hist.times[-1] == pytest.approx(4 * T1)
+    assert out[1e-8][0] > 3 * out[1e-6][0]
+    lumping = 0.45 / 32**2
+    assert abs(out[1e-8][1] + lumping) < 0.3 * lumping < abs(out[1e-6][1] + lumping)
