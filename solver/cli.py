@@ -261,6 +261,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command in _SOLVING and not kernels_compiled():
             compile_kernels(quiet=getattr(args, "quiet", False))
+        if args.command == "simulate":
+            from .dynamics import warm_up_dynamics  # (loaded from numba's cache after the first run)
+
+            warm_up_dynamics()
         return int(args.fn(args))
     except KeyboardInterrupt:
         return 130

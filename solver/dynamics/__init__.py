@@ -12,6 +12,7 @@ Public surface::
 
 from ._history import ENERGY_FIELDS, Frame, History
 from ._newmark import SCHEMES, NewmarkStep
-from ._simulate import iter_simulation, simulate
+from ._simulate import iter_simulation, simulate, warm_up_dynamics
 
-__all__ = ["simulate", "iter_simulation", "History", "Frame", "ENERGY_FIELDS", "NewmarkStep", "SCHEMES"]
+__all__ = ["simulate", "iter_simulation", "warm_up_dynamics", "History", "Frame", "ENERGY_FIELDS", "NewmarkStep",
+           "SCHEMES"]

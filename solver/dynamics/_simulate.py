@@ -10,6 +10,7 @@ accelerations, the energies -> frames (:mod:`._history`).
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import time
 from collections.abc import Iterator
@@ -28,7 +29,7 @@ from ._history import ENERGY_FIELDS, Frame, History
 from ._newmark import NewmarkStep
 from ._problem import DynamicProblem, JointMass
 
-__all__ = ["simulate", "iter_simulation", "DEFAULT_SEGMENTS", "DEFAULT_STEPS", "DEFAULT_INTEGRATOR"]
+__all__ = ["simulate", "iter_simulation", "warm_up_dynamics", "DEFAULT_SEGMENTS", "DEFAULT_STEPS", "DEFAULT_INTEGRATOR"]
 
 DEFAULT_SEGMENTS = 4     # shooting segments per link (solver.segments overrides)
 DEFAULT_STEPS = 8        # Runge-Kutta steps per segment (solver.steps overrides)
@@ -556,7 +557,24 @@ def _hint(st: _Setup, dt: float, a2: float, sigma: float, a1: float) -> str:
             f"take solver.segments >= {need}, or a longer time step")
 
 
-def iter_simulation(spec_in: Spec | dict | str, history: History | None = None) -> Iterator[Frame]:
+@functools.cache
+def warm_up_dynamics() -> None:
+    """Compile (or load from numba's cache) the dynamics kernel: :func:`iter_simulation` calls it before its
+    clock starts, so that a time limit never counts compilation."""
+    from .. import warm_up
+
+    warm_up(load=False)
+    spec = {"analysis": "dynamic",
+            "joints": [{"id": "A", "x": 0, "y": 0, "ground": "fixed"}, {"id": "B", "x": 1, "y": 0}],
+            "links": [{"id": "L", "start": "A", "end": "B", "section": {"E": 1e6, "b": 0.1, "h": 0.1, "rho": 1.0}}],
+            "loads": [{"joint": "B", "Fy": "0.01*t"}], "dynamics": {"time": {"end": 0.02, "step": 0.01}},
+            "solver": {"time_limit": None, "segments": 1, "steps": 2}}
+    for _ in iter_simulation(spec, warm=False):
+        pass
+
+
+def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, *, warm: bool = True
+                    ) -> Iterator[Frame]:
     """Simulate a dynamic spec, yielding each output frame as it is computed.
 
     Parameters
@@ -575,6 +593,8 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None) 
     SpecError
         Invalid spec (the field named).
     """
+    if warm:
+        warm_up_dynamics()
     t_wall = time.perf_counter()
     spec = load_spec(spec_in)
     if spec.analysis != "dynamic" or spec.dynamics is None:
