@@ -31,6 +31,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 import scipy.sparse.linalg
+from numba import njit
 
 from .._model import N_E, Model
 from .._shooting import Problem
@@ -51,6 +52,40 @@ class JointMass:
     slot_y: int
     link: int
     end: int
+
+
+@njit(cache=True, nogil=True)
+def _residual(z, y1, w, be_ptr, be_idx, be_val, c, bl_ptr, bl_idx, bl_val, bx_ptr, bx_idx, bx_val, nl, last,
+              ef_row, ef_link, ef_c, interior, seg_col, nr, n):  # pragma: no cover - compiled
+    """The residual ``G`` (n,) of :meth:`DynamicProblem.residual_jacobian` (the GCM rows from the CSR tables,
+    the end forces, the matching rows)."""
+    G = np.empty(n)
+    for r in range(nr):
+        acc = -c[r]
+        for p in range(be_ptr[r], be_ptr[r + 1]):
+            col = be_idx[p]
+            i = col // N_E
+            q = col - N_E * i
+            if q < 4:
+                e = z[6 * i + q]
+            elif q < 8:
+                e = y1[last[i], q - 4]
+            else:
+                e = z[6 * i + q - 4]
+            acc += be_val[p] * e
+        for p in range(bl_ptr[r], bl_ptr[r + 1]):
+            acc -= bl_val[p] * w[bl_idx[p]]
+        for p in range(bx_ptr[r], bx_ptr[r + 1]):
+            acc += bx_val[p] * z[6 * nl + bx_idx[p]]
+        G[r] = acc
+    for t in range(ef_row.shape[0]):
+        i = ef_link[t]
+        G[ef_row[t]] += ef_c[t, 0] * (y1[last[i], 4] - z[6 * i + 4]) + ef_c[t, 1] * (y1[last[i], 5] - z[6 * i + 5])
+    for j in range(interior.shape[0]):
+        k = interior[j]
+        for d in range(6):
+            G[nr + 6 * j + d] = z[seg_col[k] + d] - y1[k - 1, d]
+    return G
 
 
 class DynamicProblem:
@@ -137,6 +172,14 @@ class DynamicProblem:
         self.BL = bl
         self.BL_dense_cols = {k: np.asarray(bl[:, k].todense()).ravel() for mm in self.masses
                               for k in (mm.slot_x, mm.slot_y)}
+        be_csr = scipy.sparse.csr_matrix(m.BE)
+        bx_csr = scipy.sparse.csr_matrix(m.BX) if m.BX.shape[1] else scipy.sparse.csr_matrix((self.nr, 0))
+        self._res_args = (be_csr.indptr.astype(np.int64), be_csr.indices.astype(np.int64), be_csr.data.astype(float),
+                          np.asarray(m.c, dtype=float), bl.indptr.astype(np.int64), bl.indices.astype(np.int64),
+                          bl.data.astype(float), bx_csr.indptr.astype(np.int64), bx_csr.indices.astype(np.int64),
+                          bx_csr.data.astype(float), np.int64(nl), self.last.astype(np.int64),
+                          self.ef_row, self.ef_link, np.ascontiguousarray(self.ef_c), self.interior,
+                          self.seg_col.astype(np.int64), np.int64(self.nr), np.int64(self.n))
         self._pattern()
 
     # ------------------------------------------------------------- evaluation
@@ -180,24 +223,15 @@ class DynamicProblem:
         ``w`` (slots,) the scaled load values at this time; ``mass_beta`` (masses, 4) the point masses'
         ``beta`` and position at the last step (acceleration = ``alpha (r - r_k) + beta``) and ``mass_load``
         (masses, 2) their dead loads (weight)."""
-        m = self.model
-        E = self.end_quantities(z, y1)
-        w = w.copy()
-        for k, jm in enumerate(self.masses):
-            r = self.joint_position(z, y1, jm)
-            acc = alpha * (r - mass_beta[k, 2:4]) + mass_beta[k, :2]
-            w[jm.slot_x] += -jm.mass * acc[0] + mass_load[k, 0]
-            w[jm.slot_y] += -jm.mass * acc[1] + mass_load[k, 1]
-        X = z[6 * self.nl: 6 * self.nl + self.nx]
-        G = np.empty(self.n)
-        g = m.BE @ E.ravel() - m.c - self.BL @ w
-        if self.nx:
-            g = g + m.BX @ X
-        dn = y1[self.last[self.ef_link], 4:6] - z[6 * self.ef_link[:, None] + np.array([4, 5])[None, :]]
-        np.add.at(g, self.ef_row, np.sum(self.ef_c * dn, axis=1))
-        G[: self.nr] = g
+        if self.masses:
+            w = w.copy()
+            for k, jm in enumerate(self.masses):
+                r = self.joint_position(z, y1, jm)
+                acc = alpha * (r - mass_beta[k, 2:4]) + mass_beta[k, :2]
+                w[jm.slot_x] += -jm.mass * acc[0] + mass_load[k, 0]
+                w[jm.slot_y] += -jm.mass * acc[1] + mass_load[k, 1]
+        G = _residual(z, y1, np.ascontiguousarray(w, dtype=float), *self._res_args)
         prev = self.interior - 1
-        G[self.nr:] = (self.starts(z)[self.interior] - y1[prev]).ravel()
         if not jac:
             return G, None
         # the values in the order of the pattern built in _pattern()

@@ -1,0 +1,43 @@
+"""The step's shooting system: its exact Jacobian against central differences, on mechanisms with pins, a
+slider, extras and a point mass (thesis Ch. 4 examples)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from specs import EXAMPLES
+
+from solver import load_spec
+from solver.dynamics import _simulate
+
+
+@pytest.mark.parametrize("name", ["ch4_ex5_fourbar", "ch4_ex4_slider_crank", "ch4_ex2_tip_mass_20g",
+                                  "ch4_ex3_spinning_rod_case1"])
+def test_jacobian_matches_central_differences(name):
+    spec = json.loads((EXAMPLES / f"{name}.json").read_text())
+    st = _simulate._setup(load_spec(spec))
+    dyn = st.dyn
+    rng = np.random.default_rng(3)
+    z = st.z0 + 1e-3 * rng.normal(size=dyn.n)
+    nodes = dyn.aux.shape[1] + 1
+    beta = np.concatenate([rng.normal(size=(dyn.K, nodes, 3)), rng.normal(size=(dyn.K, nodes, 3))], axis=-1)
+    alpha = 50.0
+    w = rng.normal(size=st.base.size)
+    mass_beta = rng.normal(size=(len(dyn.masses), 4))
+    y1, S, _, _, ok = dyn.flow(z, beta, alpha)
+    assert np.all(ok)
+    G, J = dyn.residual_jacobian(z, y1, S, w, alpha, mass_beta, st.mass_weight)
+    J = J if isinstance(J, np.ndarray) else J.toarray()
+    assert G.shape == (dyn.n,) and J.shape == (dyn.n, dyn.n)
+    for _ in range(3):
+        d = rng.normal(size=dyn.n)
+        eps = 1e-6
+        g = []
+        for sgn in (1.0, -1.0):
+            zz = z + sgn * eps * d
+            y1s, _, _, _, _ = dyn.flow(zz, beta, alpha, sens=False)
+            g.append(dyn.residual_jacobian(zz, y1s, S, w, alpha, mass_beta, st.mass_weight, jac=False)[0])
+        fd = (g[0] - g[1]) / (2 * eps)
+        assert np.max(np.abs(fd - J @ d)) <= 1e-6 * (1.0 + np.max(np.abs(J @ d)))
