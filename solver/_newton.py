@@ -114,7 +114,7 @@ def evaluate(y, jac, flow, asm, load_base, load_dir, border):  # pragma: no cove
 
 
 @njit(cache=True, nogil=True)
-def bvls(A, b, lb, ub):  # pragma: no cover - compiled
+def bvls(A, b, lb, ub, t_end=np.inf):  # pragma: no cover - compiled
     """Bounded-variable least squares ``min |A x - b|, lb <= x <= ub`` (active set, Stark-Parker style).
 
     Parameters
@@ -123,6 +123,9 @@ def bvls(A, b, lb, ub):  # pragma: no cover - compiled
     b : ndarray, shape (m,)
     lb, ub : ndarray, shape (n,)
         Bounds (``-inf``/``inf`` allowed; ``lb <= ub``).
+    t_end : float, optional
+        ``time.perf_counter()`` value after which the active-set iterations stop with the feasible point
+        reached (each one is a dense least-squares solve: on hundreds of unknowns, many take seconds).
 
     Returns
     -------
@@ -148,6 +151,8 @@ def bvls(A, b, lb, ub):  # pragma: no cover - compiled
     blocked = np.zeros(n, dtype=np.bool_)  # released, then hit again without progress: keep bound this round
     released = -1
     for _ in range(BVLS_MAX_ITER):
+        if t_end < np.inf and _now() > t_end:
+            return x
         # solve for the free variables with the bound ones fixed
         free = np.flatnonzero(~bound)
         if free.shape[0] > 0:
@@ -199,7 +204,7 @@ def bvls(A, b, lb, ub):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _correction(kind, J, G, y, lb, ub, band):  # pragma: no cover - compiled
+def _correction(kind, J, G, y, lb, ub, band, t_end=np.inf):  # pragma: no cover - compiled
     """Correction ``dy`` and whether it is usable (False: singular ``J``); ``band`` the problem's band
     layout (:func:`solver._shooting.solve_system`)."""
     n = y.shape[0]
@@ -214,7 +219,7 @@ def _correction(kind, J, G, y, lb, ub, band):  # pragma: no cover - compiled
         dy = np.linalg.lstsq(J, -G)[0]
         return dy, maxabs(dy) < np.inf
     target = J @ y - G
-    xb = bvls(J, target, lb, ub)
+    xb = bvls(J, target, lb, ub, t_end)
     for i in range(n):
         xb[i] = min(max(xb[i], lb[i]), ub[i])
     return xb - y, maxabs(xb) < np.inf
@@ -254,6 +259,8 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
     if not ok:
         return y, OVERFLOW, 0, np.inf, False, J, y1_start, y1
     cost = -1.0  # s per evaluation with its Jacobian (the first one's); the clock checks look that far ahead
+    ccost = 0.0  # s per correction (the longest so far: least squares and BVLS cost far more than a Newton step)
+    t_corr = 0.0
     for it in range(1, max_iter + 1):
         res = maxabs(G)
         if res <= tol:
@@ -262,10 +269,14 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
             now = _now()
             if cost < 0.0:
                 cost = now - t_start
-            # a correction (a factorization, at most an evaluation's cost) and the evaluations that follow it
-            if now + (TIME_AHEAD_QUAD if search == 1 else TIME_AHEAD) * cost > t_end:
+            # a correction (measured once done; at first taken as an evaluation's cost) and the evaluations
+            # that follow it
+            if now + (TIME_AHEAD_QUAD if search == 1 else TIME_AHEAD) * cost + ccost > t_end:
                 return y, TIME_LIMIT, it - 1, res, False, J, y1_start, y1
-        dy, usable = _correction(kind, J, G, y, lb, ub, asm[16])
+            t_corr = now
+        dy, usable = _correction(kind, J, G, y, lb, ub, asm[16], t_end)
+        if timed:
+            ccost = max(ccost, _now() - t_corr)
         if not usable:
             return y, SINGULAR, it - 1, res, False, J, y1_start, y1
         big = maxabs_masked(dy, angle_mask)

@@ -439,6 +439,26 @@ class Load(_Base):
             out["functions"] = funcs
         return out
 
+    @field_validator("functions", mode="before")
+    @classmethod
+    def _tables(cls, v: Any) -> Any:
+        """A table is validated here, so that a bad one gets one message (not one per branch of the union)."""
+        if not isinstance(v, dict):
+            return v
+        out = {}
+        for f, val in v.items():
+            if isinstance(val, dict):
+                try:
+                    val = TimeTable.model_validate(val)
+                except ValidationError as exc:
+                    err = exc.errors()[0]
+                    where = ".".join(str(p) for p in err["loc"])
+                    msg = str(err["msg"]).removeprefix("Value error, ")
+                    raise ValueError(f"{f}: {where + ': ' if where else ''}{msg}; a table is "
+                                     '{"t": [times, s], "value": [values]}') from None
+            out[f] = val
+        return out
+
     def time_functions(self, end: float = 1.0) -> dict[str, TimeFunction]:
         """The fields that vary in time, parsed (a formula checked on ``0 <= t <= end``)."""
         return {f: time_function(v, f, end) for f, v in (self.functions or {}).items()}
