@@ -606,6 +606,21 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
         # the estimate runs in the same call unless a later step changes the discretization
         fused = opts.steps is None and tol >= cont_tol and not auto_shear
         r, first_check = run.continuation(prob, rho_max, opts.continuation, estimate=fused)
+        if (not r.converged and "singular" in r.message and auto_shear and not disc.strain
+                and any(not ln.rigid and ln.axial_available > 0 for ln in model.links)):
+            # the inextensible elastica is singular here (a straight link between supports: its axial force
+            # is undetermined): auto models the axial strain wherever EA is known, and says so
+            stretch = tuple(reissner_strain(ln, True, False) if not ln.rigid else (0.0, 0.0) for ln in model.links)
+            disc = disc.with_strain(stretch)
+            prob = problem_for(model, disc)
+            first_check = None
+            retry, _ = run.continuation(prob, rho_max, opts.continuation)
+            if retry.converged or "singular" not in retry.message:
+                r = retry
+                for ln in model.links:
+                    if any(stretch[ln.index]):
+                        reasons[ln.index] = ("auto: the inextensible elastica is singular here (an axial force "
+                                             f"the links do not determine): {reissner_name(stretch[ln.index])}")
         if check_stability:
             r = run.in_time(r, "the stability check")
         if r.converged and check_stability:

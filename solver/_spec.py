@@ -625,8 +625,9 @@ def _check_dynamics(spec: Spec) -> list[tuple[str, str]]:
                 except ValueError as exc:
                     problems.append((f"loads[{i}].{f}", str(exc).removeprefix(f"{f}: ")))
                     continue
+                if spec.dynamics is None:
+                    continue  # (the missing time grid is reported above)
                 # (where the run evaluates it: every time step)
-                assert spec.dynamics is not None
                 grid = np.arange(spec.dynamics.time.steps + 1) * spec.dynamics.time.step
                 with np.errstate(all="ignore"):
                     vals = fn(np.minimum(grid, end))

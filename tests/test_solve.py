@@ -375,3 +375,19 @@ def test_a_section_whose_rigidity_overflows_is_a_field_error():
 def test_solves_have_a_default_time_limit():
     assert load_spec(cantilever()).solver.time_limit == 10.0
     assert load_spec({**cantilever(), "solver": {"time_limit": None}}).solver.time_limit is None
+
+
+def test_auto_models_the_axial_strain_where_the_elastica_is_singular():
+    # issue 10: a straight link between two supports has an undetermined axial force in the inextensible
+    # model; with its EA known (a section) "auto" solves it as extensible and says why, and for a small
+    # moment the end rotation is the linear M L / (3 EI) up to the membrane stiffening
+    spec = {"joints": [{"id": "A", "x": 0, "y": 0, "ground": "fixed", "type": "revolute"},
+                       {"id": "B", "x": 1, "y": 0, "ground": "fixed", "type": "revolute"}],
+            "links": [{"id": "L", "start": "A", "end": "B", "section": {"E": 2e9, "b": 0.01, "h": 0.01}}],
+            "loads": [{"joint": "A", "M": 1e-4}], "solver": {"tol": 1e-9}}
+    res = solve(spec)
+    assert res.converged and res.links[0].model == "extensible"
+    EI = 2e9 * 0.01 * 0.01**3 / 12
+    assert res.joints[0].rotation == pytest.approx(1e-4 / (3 * EI), rel=1e-3)
+    inextensible = solve({**spec, "solver": {"tol": 1e-9, "model": "elastica"}})
+    assert not inextensible.converged and "singular" in inextensible.message
