@@ -11,6 +11,10 @@ move a joint, half a force), 4 post solves of ten examples, 2 stream 20-step swe
 78-link ladder (heavy work). Reported: the live edits' round trip (median, p90, p99), the other requests' counts,
 and any error (every answer is checked).
 Page load: headless Chromium (Debian's) loads the editor until its first solve is drawn.
+Simulation stream: ``POST /api/simulate?timing=true`` of the thesis' slider-crank (Ex. II.1, 301 frames) against
+``cmech serve`` in its own process: each frame's latency from being computed in the worker process (its
+``computed_at`` stamp) to being read by this client (the issue's target: 50 ms), and the frames a second.
+Alone: ``python -m benchmarks.server simulate`` (from the source tree).
 """
 
 from __future__ import annotations
@@ -234,8 +238,60 @@ def under_load(seconds: float = 10.0, live: int = 12, solvers: int = 4, sweepers
             "errors": len(stats["errors"]), "error_samples": stats["errors"][:5]}
 
 
+SIMULATE_EXAMPLE = "ch4_ex4_slider_crank"
+
+
+def simulate_stream(runs: int = 5, url: str | None = None) -> dict[str, Any]:
+    """Frame latency (computed in the worker -> read here) and frames per second of ``POST /api/simulate`` for
+    the slider-crank, over ``runs`` runs after one that warms up (a server of this tree started for it unless
+    ``url`` is given)."""
+    import httpx
+
+    spec = json.loads((ROOT / "examples" / f"{SIMULATE_EXAMPLE}.json").read_text())
+    proc = None
+    if url is None:
+        proc, url = start_server()
+    latency: list[float] = []
+    rates: list[float] = []
+    firsts: list[float] = []
+    frames = 0
+    try:
+        with httpx.Client(base_url=url, timeout=120) as c:
+            for k in range(runs + 1):
+                lat: list[float] = []
+                t0 = time.perf_counter()
+                first = last = 0.0
+                with c.stream("POST", "/api/simulate", params={"timing": "true"}, json=spec) as r:
+                    if r.status_code != 200:
+                        raise RuntimeError(f"POST /api/simulate: {r.status_code} {r.read()[:300]!r}")
+                    for line in r.iter_lines():
+                        received = time.time()
+                        data = json.loads(line)
+                        if "status" in data:
+                            if data["status"] != "completed":
+                                raise RuntimeError(f"the simulation failed: {data['message']}")
+                            continue
+                        lat.append(received - data["computed_at"])
+                        last = time.perf_counter() - t0
+                        first = first or last
+                if k:  # (the first run warms the worker)
+                    latency += lat
+                    rates.append((len(lat) - 1) / max(last - first, 1e-9))
+                    firsts.append(first)
+                    frames = len(lat)
+    finally:
+        if proc is not None:
+            proc.terminate()
+            proc.wait(30)
+    ms = [x * 1e3 for x in latency]
+    return {"scene": f"simulate stream, {SIMULATE_EXAMPLE} ({frames} frames, {runs} runs): frame computed in the "
+                     "worker -> read by the client",
+            "median_ms": statistics.median(ms), "p90_ms": _pct(ms, 0.9), "p99_ms": _pct(ms, 0.99), "max_ms": max(ms),
+            "frames_per_s": statistics.median(rates), "first_frame_ms": statistics.median(firsts) * 1e3}
+
+
 def run(repeats: int = 60) -> list[dict]:
-    rows = [live_drag(repeats, "joint"), live_drag(repeats, "force"), under_load()]
+    rows = [live_drag(repeats, "joint"), live_drag(repeats, "force"), under_load(), simulate_stream()]
     pl = page_load()
     if pl:
         rows.append(pl)
@@ -248,8 +304,16 @@ def format_rows(rows: list[dict]) -> str:
         out.append(f"| {r['scene']} | {r['median_ms']:.1f} | {r.get('p90_ms', float('nan')):.1f} | "
                    f"{r.get('p99_ms', float('nan')):.1f} |")
     for r in rows:
+        if "frames_per_s" in r:
+            out.append(f"\nsimulate stream: {r['frames_per_s']:.0f} frames/s, first frame after "
+                       f"{r['first_frame_ms']:.0f} ms, latency max {r['max_ms']:.1f} ms (target 50 ms)")
         if "requests" in r:
             out.append(f"\nunder load: {r['live_edits']} live edits, requests {r['requests']}, p99 ms "
                        f"{ {k: round(v) for k, v in r['p99_ms_by_kind'].items()} }, errors {r['errors']} "
                        f"{r['error_samples'] or ''}")
     return "\n".join(out)
+
+
+if __name__ == "__main__":  # python -m benchmarks.server [simulate]
+    chosen = [simulate_stream()] if sys.argv[1:] == ["simulate"] else run()
+    print(format_rows(chosen))

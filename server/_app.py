@@ -28,7 +28,7 @@ from ._limits import Limits
 from ._openapi import install as install_openapi
 from ._pool import WorkerPool, default_size
 from ._viser import SceneView
-from .routers import examples, live, meta, solve, sweep
+from .routers import examples, live, meta, simulate, solve, sweep
 
 log = logging.getLogger("cmech.server")
 
@@ -183,8 +183,9 @@ def create_app(*, limits: Limits | None = None, scene: SceneView | None = None,
     app = FastAPI(title="cmech", version="0.1.0", docs_url=None, redoc_url=None, lifespan=lifespan,
                   description="Planar compliant mechanisms: GCM constraint tables solved by generalized multiple "
                               "shooting. Bad specs get 422 with [{field, message}]; a solve that does not converge "
-                              "is a 200 result with status 'failed'. Every error answer is "
-                              '{"detail": [{"field", "message"}]}.')
+                              "is a 200 result with status 'failed'. Sweeps (POST /api/sweep) and dynamic "
+                              "simulations (POST /api/simulate) stream NDJSON, a line per frame as it is computed. "
+                              'Every error answer is {"detail": [{"field", "message"}]}.')
     app.state.limits = limits
     app.state.scene = scene
     app.state.pool = None  # (set by the lifespan: without it, as under a bare ASGI call, all work runs in threads)
@@ -208,7 +209,7 @@ def create_app(*, limits: Limits | None = None, scene: SceneView | None = None,
             detail = [{"field": "", "message": str(detail)}]
         return JSONResponse(status_code=exc.status_code, content={"detail": detail}, headers=exc.headers)
 
-    for r in (solve.router, sweep.router, live.router, examples.router, meta.router):
+    for r in (solve.router, sweep.router, simulate.router, live.router, examples.router, meta.router):
         app.include_router(r)
     install_openapi(app)
 

@@ -17,6 +17,7 @@ light work, as it is bounded by the spec's ``solver.time_limit`` (at most ``Limi
 from __future__ import annotations
 
 import json
+import logging
 import secrets
 from collections.abc import AsyncGenerator, AsyncIterator, Awaitable, Callable, Iterator
 from contextlib import aclosing
@@ -40,6 +41,7 @@ __all__ = ["SESSION_COOKIE", "SessionMiddleware", "check_spec", "error_response"
 
 T = TypeVar("T")
 SESSION_COOKIE = "cmech_session"
+log = logging.getLogger("cmech.server")
 
 
 def error_response(exc: SpecError, status: int = 422) -> JSONResponse:
@@ -102,6 +104,7 @@ async def run_job(conn: HTTPConnection, name: str, *args: Any, heavy: bool, seco
     Raises
     ------
     SpecError, JobFailed
+        (In a thread too, any other exception of the job is a :class:`JobFailed` 500, as in a process.)
     """
     pool = conn.app.state.pool
     if pool is not None and pool.available:
@@ -114,8 +117,14 @@ async def run_job(conn: HTTPConnection, name: str, *args: Any, heavy: bool, seco
             return
         except Busy:  # (raised before the job started: light work runs here instead)
             pass
-    async for event in _in_threads(conn, getattr(_jobs, name)(*args, True)):
-        yield event
+    try:
+        async for event in _in_threads(conn, getattr(_jobs, name)(*args, True)):
+            yield event
+    except (SpecError, JobFailed):
+        raise
+    except Exception as exc:  # as in a worker process: a 500 in the error format, the details in the log
+        log.error("a job %s crashed in a thread", name, exc_info=exc)
+        raise JobFailed(500, "the solver failed unexpectedly (the server's log has the details)") from exc
 
 
 def session_of(conn: HTTPConnection) -> str:

@@ -19,8 +19,15 @@ class Limits:
     max_joints, max_links, max_loads : int
         Largest spec the server solves (the solver itself allows more).
     max_sweep_steps : int
+    max_simulate_steps, max_simulate_frames : int
+        Most time steps of one simulation (``POST /api/simulate``), and most frames it streams
+        (``steps / output_every``, plus the first and the last).
+    max_simulate_samples : int
+        Most points along the links a simulation streams, over all its frames (frames times the links' sample
+        points): what bounds the size of its answer (about 80 bytes per point).
     solve_seconds, sweep_seconds : float
-        Time limit of one solve and of a whole sweep.
+        Time limit of one solve (and of one simulation: a spec's ``solver.time_limit`` is bounded by it, and
+        ``null`` gets it) and of a whole sweep.
     workers : int
         Solves running at once in threads of the server (without worker processes, see ``processes``).
     processes : int or None
@@ -37,6 +44,9 @@ class Limits:
     max_links: int = 400
     max_loads: int = 400
     max_sweep_steps: int = 1000
+    max_simulate_steps: int = 50_000
+    max_simulate_frames: int = 5000
+    max_simulate_samples: int = 2_000_000
     solve_seconds: float = 20.0
     sweep_seconds: float = 120.0
     workers: int = 2

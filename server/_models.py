@@ -8,7 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from solver import Spec
 
-__all__ = ["ErrorList", "FieldError", "SweepRequest", "error_responses"]
+__all__ = ["ErrorList", "ExampleItem", "FieldError", "Material", "SweepRequest", "error_responses"]
 
 
 class SweepRequest(BaseModel):
@@ -23,6 +23,30 @@ class SweepRequest(BaseModel):
     stop: float
     steps: Annotated[int, Field(ge=2, le=5000)] = 50
     arclength: bool = False
+
+
+class Material(BaseModel):
+    """A library material, in SI: Young's modulus ``E`` (Pa), Poisson's ratio ``nu``, density ``rho`` (kg/m^3),
+    ``yield_strength`` and ``fatigue_strength`` (Pa; null where no representative value exists) and a note (the
+    fatigue data's cycle count, caveats)."""
+
+    E: float
+    nu: float
+    rho: float
+    yield_strength: float | None
+    fatigue_strength: float | None
+    note: str
+
+
+class ExampleItem(BaseModel):
+    """One example spec in the list: its file name (``GET /api/examples/{name}``), title, the first line of its
+    description, and its analysis (``"forward"``, ``"inverse"`` or ``"dynamic"``: a dynamic one is run with
+    ``POST /api/simulate``)."""
+
+    name: str
+    title: str
+    description: str
+    analysis: str
 
 
 class FieldError(BaseModel):

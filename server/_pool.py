@@ -215,8 +215,9 @@ class WorkerPool:
 
     async def _start(self, w: _Worker, child: Connection) -> None:
         assert self._loop is not None
+        starting = asyncio.ensure_future(anyio.to_thread.run_sync(w.proc.start))
         try:
-            await anyio.to_thread.run_sync(w.proc.start)
+            await asyncio.shield(starting)
             child.close()
             w.reader = threading.Thread(target=_read, args=(w.conn, self._loop, w.queue), daemon=True,
                                         name="cmech-worker-reader")
@@ -227,6 +228,10 @@ class WorkerPool:
                 raise RuntimeError(f"the worker said {msg[0]!r} instead of 'ready': {msg[1]}")
         except BaseException as exc:
             if isinstance(exc, asyncio.CancelledError):
+                # never stop a process while Process.start() still runs in its thread (it would register the
+                # closed process as a child again, which multiprocessing's exit handler then fails to join)
+                with contextlib.suppress(BaseException):
+                    await asyncio.shield(starting)
                 await anyio.to_thread.run_sync(_stop, w)
                 raise
             log.error("a solver worker process did not start: %s", exc)

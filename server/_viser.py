@@ -1,17 +1,26 @@
-"""The viser 3D view: joints, undeformed and deformed links, load arrows, sweep frames; one scene per session.
+"""The viser 3D view: joints, undeformed and deformed links, load arrows, sweep frames, simulations animated as
+their frames arrive; one scene per session.
 
 Every request of the API belongs to a *session* (see :func:`server._common.session_of`: a ``session`` query
 parameter, an ``X-Cmech-Session`` header, or the ``cmech_session`` cookie the server sets). ``GET /api/viser``
 gives the editor the URL of viser's client for its session, whose websocket path names the session
 (``/cmech/<session>``); each connected viser client is drawn through its own ``ClientHandle`` (scene, GUI and
 camera), so a tab sees its own results and its own sweep slider, never another session's.
+
+A simulation (``POST /api/simulate``) is animated in its session's scene as its frames arrive: each client shows
+the newest frame and a time slider over the whole simulated time (and a line saying the time and how the run
+is going); moving the slider shows the frame nearest that time on that client (it then stays there until the
+slider is moved back to the newest frame). Animation frames are drawn at most ``animation_fps`` times a
+second, off the request path.
 """
 
 from __future__ import annotations
 
+import bisect
 import logging
 import re
 import threading
+import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,7 +33,7 @@ from viser import _messages
 from solver import Result
 from solver._units import LENGTH_UNITS
 
-__all__ = ["SESSION_PATTERN", "SceneView", "moment_colors"]
+__all__ = ["SESSION_PATTERN", "Animation", "SceneView", "moment_colors"]
 
 GREY = (150, 150, 150)
 JOINT = (40, 40, 40)
@@ -51,26 +60,60 @@ def _segments(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.stack([pts[:-1], pts[1:]], axis=1)
 
 
+def _box(xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre (z = 0) and size of the points ``xs, ys``."""
+    center = np.array([0.5 * (xs.min() + xs.max()), 0.5 * (ys.min() + ys.max()), 0.0])
+    return center, float(max(np.ptp(xs), np.ptp(ys), 1e-9))
+
+
 def _target(result: Result) -> tuple[np.ndarray, float]:
     """Centre (metres, z = 0) and size of the mechanism, undeformed and deformed."""
     f = LENGTH_UNITS.get(result.units.get("length", "m"), 1.0)
     xs = np.concatenate([np.asarray(ln.undeformed["x"]) for ln in result.links] + [[j.x for j in result.joints]]) * f
     ys = np.concatenate([np.asarray(ln.undeformed["y"]) for ln in result.links] + [[j.y for j in result.joints]]) * f
-    center = np.array([0.5 * (xs.min() + xs.max()), 0.5 * (ys.min() + ys.max()), 0.0])
-    return center, float(max(np.ptp(xs), np.ptp(ys), 1e-9))
+    return _box(xs, ys)
+
+
+def _pose_points(pose: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """Every point of a simulation frame's pose (see :func:`server._jobs.pose`): its links' and its joints'."""
+    xy = np.concatenate([np.asarray(xy, dtype=float).reshape(-1, 2) for xy, _ in pose["links"].values()]
+                        + [np.asarray(list(pose["joints"].values()), dtype=float).reshape(-1, 2)])
+    return xy[:, 0], xy[:, 1]
 
 
 def _parsed(item: Result | str) -> Result:
     return item if isinstance(item, Result) else Result.model_validate_json(item)
 
 
+@dataclass(eq=False)
+class Animation:
+    """A simulation being animated in a session: the frames' poses (see :func:`server._jobs.pose`) as they
+    arrive, and how the run is going (returned by :meth:`SceneView.start_animation`, passed back with each
+    frame)."""
+
+    end: float  # simulated time span (s)
+    every: float  # time between frames (s)
+    grounds: frozenset[str]
+    poses: list[dict[str, Any]] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    status: str = "running"  # then "completed", "failed" or "stopped"
+    message: str = ""
+    mscale: float = 0.0  # largest |M| of the frames scanned so far (the moment colours' scale)
+    scanned: int = 0
+    box: tuple[np.ndarray, float] | None = None  # centre and size of the first frame (m): thickness, camera
+    whole: tuple[np.ndarray, float] | None = None  # of every frame, once the run has ended (the reset pose)
+    moved: bool = True  # the first frame is elsewhere than what the session showed (the cameras follow)
+
+
 @dataclass
 class _Session:
-    """What one session shows: its latest result (or its JSON text, parsed when drawn) and its sweep frames."""
+    """What one session shows: its latest result (or its JSON text, parsed when drawn) and its sweep frames, or
+    a simulation's animation."""
 
     latest: tuple[Result | str, list[dict[str, Any]]] | None = None
     frames: list[Result | str] = field(default_factory=list)
     framed: tuple[np.ndarray, float] | None = None  # the cameras' last target: centre, extent (m)
+    animation: Animation | None = None  # (while set, it is what the session shows)
 
 
 @dataclass
@@ -80,6 +123,14 @@ class _Client:
     slider: Any = None
     slider_frames: list[Any] | None = None  # the frames its slider steps through
     framed: bool = False  # its camera has been aimed at the mechanism once
+    anim: Animation | None = None  # the animation its time slider is for
+    time_slider: Any = None
+    anim_status: Any = None  # its line saying the time and the run's status
+    anim_drawn: Animation | None = None  # the animation its scene is set up for (joints added, scene reset)
+    anim_joints: dict[str, Any] = field(default_factory=dict)
+    anim_whole: bool = False  # its reset pose covers the whole run
+    follow: bool = True  # shows the newest frame (until its slider is moved to an older one)
+    shown: int = -1  # the frame it shows
 
 
 class SceneView:
@@ -92,12 +143,17 @@ class SceneView:
         Where viser's own client is served (it is shown in the editor's 3D tab).
     max_sessions : int
         Sessions remembered (the least recently used is forgotten first; its clients keep what they show).
+    animation_fps : float
+        Most draws a second while a simulation is animated (frames arriving faster are skipped: the newest is
+        drawn).
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8081, max_sessions: int = 64):
+    def __init__(self, host: str = "127.0.0.1", port: int = 8081, max_sessions: int = 64,
+                 animation_fps: float = 30.0):
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.host, self.port = host, self.server.get_port()
         self.max_sessions = max_sessions
+        self.animation_interval = 1.0 / animation_fps if animation_fps > 0 else 0.0
         self._lock = threading.RLock()  # sessions, clients and drawing
         self._sessions: OrderedDict[str, _Session] = OrderedDict()
         self._clients: dict[int, _Client] = {}
@@ -163,7 +219,8 @@ class SceneView:
         request path; a newer result replaces one not yet drawn (a live drag sends many). Nothing is drawn (or
         parsed) for a session without a connected client: its latest result waits for one."""
         with self._lock:
-            self._session(session).latest = (result, loads or [])
+            state = self._session(session)
+            state.latest, state.animation = (result, loads or []), None
             if not any(c.session == session for c in self._clients.values()):
                 return
         self._mark(session, None)
@@ -171,7 +228,8 @@ class SceneView:
     def show(self, result: Result | str, loads: list[dict[str, Any]] | None = None, session: str = "") -> None:
         """Show ``result`` in ``session``'s scene now (on the calling thread)."""
         with self._lock:
-            self._session(session).latest = (result, loads or [])
+            state = self._session(session)
+            state.latest, state.animation = (result, loads or []), None
             self._draw_session(session, None)
 
     def show_frames(self, frames: list[Result | str], session: str = "") -> None:
@@ -182,7 +240,7 @@ class SceneView:
         with self._lock:
             state = self._session(session)
             state.frames = list(frames)
-            state.latest = (frames[-1], [])
+            state.latest, state.animation = (frames[-1], []), None
             if not any(c.session == session for c in self._clients.values()):
                 return
         self._mark(session, None)
@@ -194,6 +252,64 @@ class SceneView:
             for c in list(self._clients.values()):
                 if c.session == session:
                     self._draw_frame(c, state, index)
+
+    # -- animations ------------------------------------------------------------------------------------------
+    def start_animation(self, session: str, end: float, every: float, grounds: list[str] | None = None) -> Animation:
+        """Start animating a simulation in ``session``'s scene (it replaces what the session showed).
+
+        Parameters
+        ----------
+        session : str
+        end, every : float
+            The simulated time span and the time between frames (s): the time slider's range and step.
+        grounds : list of str, optional
+            The ground joints (drawn in the ground colour).
+
+        Returns
+        -------
+        Animation
+            Pass it to :meth:`add_pose` and :meth:`end_animation` (a newer animation or result of the session
+            supersedes it: its frames are then ignored).
+        """
+        anim = Animation(float(end), float(every), frozenset(grounds or ()))
+        with self._lock:
+            state = self._session(session)
+            state.animation, state.frames = anim, []
+        return anim
+
+    def add_pose(self, session: str, anim: Animation, pose: dict[str, Any]) -> None:
+        """Add a frame's pose (see :func:`server._jobs.pose`) to the animation; the session's clients that follow
+        the newest frame show it (drawn on the view's thread, at most ``animation_fps`` times a second)."""
+        with self._lock:
+            state = self._sessions.get(session)
+            if state is None or state.animation is not anim:
+                return
+            anim.poses.append(pose)
+            anim.times.append(float(pose["t"]))
+            if not any(c.session == session for c in self._clients.values()):
+                return
+        self._mark(session, None)
+
+    def end_animation(self, session: str, anim: Animation, status: str, message: str = "") -> None:
+        """Say how the simulation ended (``completed``, ``failed``, ``stopped``): its frames stay to scrub."""
+        with self._lock:
+            anim.status, anim.message = status, message
+            state = self._sessions.get(session)
+            if state is None or state.animation is not anim or not any(
+                    c.session == session for c in self._clients.values()):
+                return
+        self._mark(session, None)
+
+    def select_time(self, session: str, t: float) -> None:
+        """Show the frame nearest time ``t`` (s) of ``session``'s animation on its clients (what moving the time
+        slider does)."""
+        with self._lock:
+            state = self._sessions.get(session)
+            if state is None or state.animation is None:
+                return
+            for c in list(self._clients.values()):
+                if c.session == session:
+                    self._scrub(c, state.animation, t)
 
     # -- drawing -----------------------------------------------------------------------------------------------
     def _mark(self, session: str, client_id: int | None) -> None:
@@ -207,17 +323,21 @@ class SceneView:
                 while not self._dirty:
                     self._wake.wait()
                 dirty, self._dirty = self._dirty, set()
+            started = time.monotonic()
+            animated = False
             for session, client_id in sorted(dirty, key=lambda d: (d[0], d[1] is not None, d[1] or 0)):
                 if client_id is not None and (session, None) in dirty:
                     continue  # (drawn for all of the session's clients already)
                 try:
                     with self._lock:
-                        self._draw_session(session, client_id)
+                        animated = self._draw_session(session, client_id) or animated
                 except Exception:  # noqa: BLE001 - a drawing failure must not end the view's thread
                     log.exception("drawing a result in the 3D view failed")
             with self._wake:
                 self._drawn += 1
                 self._wake.notify_all()
+            if animated:  # (frames arriving meanwhile are coalesced: the newest is drawn next)
+                time.sleep(max(0.0, self.animation_interval - (time.monotonic() - started)))
 
     def wait_drawn(self, count: int, timeout: float = 10.0) -> bool:
         """Until the view's thread has made ``count`` draw passes (or ``timeout`` s)."""
@@ -229,22 +349,137 @@ class SceneView:
         """Draw passes of the view's thread so far."""
         return self._drawn
 
-    def _draw_session(self, session: str, client_id: int | None) -> None:
-        """Draw ``session``'s latest result (and its slider) for one of its clients or all (lock held)."""
+    def _draw_session(self, session: str, client_id: int | None) -> bool:
+        """Draw ``session``'s latest result (and its slider), or its animation, for one of its clients or all
+        (lock held); True when it drew an animation frame."""
         state = self._sessions.get(session)
-        if state is None or state.latest is None:
-            return
+        if state is None:
+            return False
+        targets = [c for cid, c in self._clients.items()
+                   if c.session == session and (client_id is None or cid == client_id)]
+        if state.animation is not None:
+            for c in targets:
+                self._draw_animation(c, state, state.animation)
+            return bool(targets and state.animation.poses)
+        if state.latest is None:
+            return False
         item, loads = state.latest
         result = _parsed(item)
         state.latest = (result, loads)  # (parsed once for all clients)
-        targets = [c for cid, c in self._clients.items()
-                   if c.session == session and (client_id is None or cid == client_id)]
         if not targets:
-            return
-        moved = self._aim(state, result)
+            return False
+        moved = self._aim(state, *_target(result))
         for c in targets:
+            self._clear_animation(c)
             self._slider(c, state)
             self._draw(c, result, loads, moved or not c.framed)
+        return False
+
+    def _clear_animation(self, c: _Client) -> None:
+        """Remove the client's animation controls (its scene is redrawn by the caller)."""
+        for handle in (c.time_slider, c.anim_status):
+            if handle is not None:
+                handle.remove()
+        c.time_slider = c.anim_status = c.anim = c.anim_drawn = None
+        c.anim_joints = {}
+
+    def _anim_controls(self, c: _Client, state: _Session, anim: Animation) -> None:
+        """The client's time slider and status line for ``anim`` (its sweep slider, if any, removed)."""
+        if c.anim is anim:
+            return
+        self._clear_animation(c)
+        self._slider(c, state)  # (the session has no sweep frames now: removes a sweep slider)
+        slider = c.handle.gui.add_slider("time (s)", min=0.0, max=max(anim.end, anim.every), step=anim.every,
+                                         initial_value=0.0)
+        c.time_slider, c.anim, c.follow, c.shown, c.anim_whole = slider, anim, True, -1, False
+        c.anim_status = c.handle.gui.add_markdown("simulation starting")
+
+        @slider.on_update
+        def _(event: Any) -> None:
+            if getattr(event, "client", None) is None:
+                return  # (set by the view itself, following the newest frame)
+            with self._lock:
+                if c.anim is anim:
+                    self._scrub(c, anim, float(slider.value))
+
+    def _scrub(self, c: _Client, anim: Animation, t: float) -> None:
+        """Show the frame of ``anim`` nearest time ``t`` on client ``c`` (lock held)."""
+        if c.anim is not anim or not anim.poses:
+            return
+        k = bisect.bisect_left(anim.times, t)
+        if k > 0 and (k == len(anim.times) or t - anim.times[k - 1] <= anim.times[k] - t):
+            k -= 1
+        c.follow = k == len(anim.poses) - 1
+        self._draw_pose(c, anim, k)
+        self._status(c, anim)
+
+    def _status(self, c: _Client, anim: Animation) -> None:
+        if c.anim_status is None or not anim.poses:
+            return
+        t = anim.times[max(c.shown, 0)]
+        how = "running" if anim.status == "running" else anim.status + (f": {anim.message}" if anim.message else "")
+        c.anim_status.content = f"t = {t:.4g} s of {anim.end:g} s, frame {c.shown + 1} of {len(anim.poses)}; {how}"
+
+    def _draw_animation(self, c: _Client, state: _Session, anim: Animation) -> None:
+        """Bring client ``c`` up to date with the animation: controls, the newest frame when it follows it, the
+        status line (lock held)."""
+        self._anim_controls(c, state, anim)
+        if not anim.poses:
+            return
+        if anim.box is None:
+            anim.box = _box(*_pose_points(anim.poses[0]))
+            anim.moved = self._aim(state, *anim.box)
+        for pose in anim.poses[anim.scanned:]:
+            peaks = [float(np.max(np.abs(m), initial=0.0)) for _, m in pose["links"].values()]
+            anim.mscale = max([anim.mscale, *peaks])
+        anim.scanned = len(anim.poses)
+        newest = len(anim.poses) - 1
+        if c.follow and c.shown != newest:
+            self._draw_pose(c, anim, newest)
+            if c.time_slider is not None:
+                c.time_slider.value = anim.times[newest]  # (its callback sees no client: not a scrub)
+        if anim.status != "running" and not c.anim_whole:
+            if anim.whole is None:
+                xs, ys = zip(*(_pose_points(p) for p in anim.poses), strict=True)
+                anim.whole = _box(np.concatenate(xs), np.concatenate(ys))
+            self._frame_camera(c, *anim.whole, move=False)  # ("Reset View" shows the whole run)
+            c.anim_whole = True
+        self._status(c, anim)
+
+    def _draw_pose(self, c: _Client, anim: Animation, index: int) -> None:
+        """Draw frame ``index`` of the animation on client ``c``: its links coloured by bending moment and its
+        joints (the scene is set up on the first frame: reset, the start's links in grey, the camera)."""
+        pose = anim.poses[index]
+        if anim.box is None:
+            anim.box = _box(*_pose_points(anim.poses[0]))
+        center, extent = anim.box
+        scene = c.handle.scene
+        fresh = c.anim_drawn is not anim
+        if fresh:
+            self._frame_camera(c, center, extent, move=anim.moved or not c.framed)
+        with c.handle.atomic():
+            if fresh:
+                scene.reset()
+                c.anim_drawn, c.anim_joints = anim, {}
+                for lid, (xy, _) in anim.poses[0]["links"].items():
+                    pts = np.asarray(xy, dtype=float)
+                    scene.add_line_segments(f"/cmech/undeformed/{lid}", _segments(pts[:, 0], pts[:, 1]), GREY,
+                                            thickness=0.004 * extent)
+            for lid, (xy, m) in pose["links"].items():
+                pts = np.asarray(xy, dtype=float)
+                mm = np.asarray(m, dtype=float)
+                cols = moment_colors(0.5 * (mm[1:] + mm[:-1]), anim.mscale)
+                scene.add_line_segments(f"/cmech/deformed/{lid}", _segments(pts[:, 0], pts[:, 1]),
+                                        np.stack([cols, cols], axis=1), thickness=0.008 * extent)
+            for jid, (x, y) in pose["joints"].items():
+                node = c.anim_joints.get(jid)
+                if node is None:
+                    c.anim_joints[jid] = scene.add_icosphere(
+                        f"/cmech/joints/{jid}", radius=0.012 * extent, color=GROUND if jid in anim.grounds else JOINT,
+                        position=(float(x), float(y), 0.0))
+                else:
+                    node.position = (float(x), float(y), 0.0)
+        c.shown = index
 
     def _slider(self, c: _Client, state: _Session) -> None:
         """The client's sweep slider, matching its session's frames."""
@@ -268,21 +503,20 @@ class SceneView:
         index = min(max(index, 0), len(state.frames) - 1)
         frame = _parsed(state.frames[index])
         state.frames[index] = frame
+        self._clear_animation(c)
         self._draw(c, frame, [], not c.framed)
 
-    def _aim(self, state: _Session, result: Result) -> bool:
-        """The session's camera target for ``result``; True when it moved or changed size noticeably (then the
-        clients' cameras follow; a live edit does not pull a camera the user has turned)."""
-        center, extent = _target(result)
+    def _aim(self, state: _Session, center: np.ndarray, extent: float) -> bool:
+        """The session's camera target for a result (centre and size); True when it moved or changed size
+        noticeably (then the clients' cameras follow; a live edit does not pull a camera the user has turned)."""
         old = state.framed
         state.framed = (center, extent)
         return not (old is not None and np.linalg.norm(center - old[0]) <= 0.3 * extent
                     and 0.7 <= extent / old[1] <= 1.4)
 
-    def _frame_camera(self, c: _Client, result: Result, move: bool) -> None:
-        """Aim the client's camera at the mechanism from above: its "Reset View" pose always, the camera itself
-        when ``move``."""
-        center, extent = _target(result)
+    def _frame_camera(self, c: _Client, center: np.ndarray, extent: float, move: bool) -> None:
+        """Aim the client's camera at the mechanism (centre and size) from above: its "Reset View" pose always,
+        the camera itself when ``move``."""
         position = center + np.array([0.0, 0.0, 1.6 * extent])
         look = (float(center[0]), float(center[1]), float(center[2]))
         pos = (float(position[0]), float(position[1]), float(position[2]))
@@ -308,7 +542,7 @@ class SceneView:
         ys = np.concatenate([np.asarray(ln.undeformed["y"]) for ln in result.links]) * f
         extent = float(max(np.ptp(xs), np.ptp(ys), 1e-9))
         mscale = max((ln.max_abs_M for ln in result.links), default=0.0)
-        self._frame_camera(c, result, move_camera)
+        self._frame_camera(c, *_target(result), move_camera)
         with c.handle.atomic():
             scene.reset()
             for ln in result.links:

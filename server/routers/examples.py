@@ -9,7 +9,7 @@ from typing import Any
 from fastapi import APIRouter, Request
 
 from .._common import not_found
-from .._models import error_responses
+from .._models import ExampleItem, error_responses
 
 router = APIRouter(prefix="/api", tags=["examples"])
 
@@ -19,14 +19,16 @@ def _examples(request: Request) -> dict[str, Path]:
     return {p.stem: p for p in sorted(folder.glob("*.json"))} if folder.is_dir() else {}
 
 
-@router.get("/examples")
+@router.get("/examples", response_model=list[ExampleItem])
 async def list_examples(request: Request) -> list[dict[str, Any]]:
-    """Names, titles and descriptions of the example specs."""
+    """Names, titles, descriptions and analyses of the example specs: ``analysis`` is ``"forward"``,
+    ``"inverse"`` or ``"dynamic"`` (a dynamic example runs with ``POST /api/simulate``, not ``/api/solve``)."""
     out = []
     for name, path in _examples(request).items():
         data = json.loads(path.read_text())
-        out.append({"name": name, "title": data.get("name", name),
-                    "description": (data.get("description") or "").split("\n")[0][:300]})
+        out.append({"name": name, "title": str(data.get("name", name)),
+                    "description": str(data.get("description") or "").split("\n")[0][:300],
+                    "analysis": str(data.get("analysis") or "forward")})
     return out
 
 

@@ -17,7 +17,8 @@ from schemathesis.config import SchemathesisConfig
 from server import Limits, create_app
 
 APP = create_app(limits=Limits(solve_seconds=0.5, sweep_seconds=1.0, max_sweep_steps=10, max_joints=12,
-                               max_links=12, max_loads=12, processes=0))
+                               max_links=12, max_loads=12, max_simulate_steps=50, max_simulate_frames=20,
+                               processes=0))
 CONFIG = SchemathesisConfig.from_str("""
 [checks.positive_data_acceptance]
 expected-statuses = ["2XX", "404", "422"]
