@@ -1,7 +1,60 @@
-// Talking to the cmech server: REST calls, the NDJSON sweep stream and the
+// Talking to the cmech server: REST calls, the NDJSON sweep and simulation streams and the
 // live websocket (client-side coalescing: at most one request in flight).
+//
+// Every request names this tab's session (X-Cmech-Session, ?session= on the websocket): the server
+// keeps one 3D scene per session, so two tabs never see each other's results or sweep slider.
 
 import { normalizeErrors } from "./spec.js";
+
+const SESSION_KEY = "cmech-session";
+const SESSION_RE = /^[0-9a-f]{32}$/;
+
+function randomHex(bytes = 16) {
+  const a = new Uint8Array(bytes);
+  crypto.getRandomValues(a);
+  return [...a].map((b) => b.toString(16).padStart(2, "0")).join("");
+}
+
+/** This tab's session id: random hex kept in sessionStorage (per tab; it survives a reload of the tab). */
+function tabSession() {
+  try {
+    let id = sessionStorage.getItem(SESSION_KEY);
+    if (!id || !SESSION_RE.test(id)) {
+      id = randomHex();
+      sessionStorage.setItem(SESSION_KEY, id);
+    }
+    return id;
+  } catch {
+    return randomHex(); // no storage (privacy mode): a session for this page's life
+  }
+}
+
+let session = tabSession();
+
+/** This tab's session id (what the server's per-session 3D scene is keyed by). */
+export const sessionId = () => session;
+
+// A duplicated tab (or one opened by window.open) starts with a copy of its opener's sessionStorage, so
+// with the same id: ask the other tabs of this origin whether one already has it, and take a new one if so.
+try {
+  const me = randomHex(8);
+  const channel = new BroadcastChannel(SESSION_KEY);
+  channel.onmessage = (e) => {
+    const d = e.data || {};
+    if (d.hello === session && d.from !== me) channel.postMessage({ taken: session, to: d.from });
+    else if (d.taken === session && d.to === me) {
+      session = randomHex();
+      try {
+        sessionStorage.setItem(SESSION_KEY, session);
+      } catch {
+        /* kept in memory */
+      }
+    }
+  };
+  channel.postMessage({ hello: session, from: me });
+} catch {
+  /* no BroadcastChannel: duplicated tabs share a scene */
+}
 
 /** A 422 (or other) answer carrying field errors [{field, message}]. */
 export class ApiError extends Error {
@@ -17,7 +70,7 @@ async function request(method, url, body, signal) {
   try {
     resp = await fetch(url, {
       method,
-      headers: body === undefined ? {} : { "Content-Type": "application/json" },
+      headers: body === undefined ? { "X-Cmech-Session": session } : { "Content-Type": "application/json", "X-Cmech-Session": session },
       body: body === undefined ? undefined : JSON.stringify(body),
       signal,
     });
@@ -53,9 +106,28 @@ export const api = {
    */
   async sweep(body, onMessage, signal) {
     const resp = await request("POST", "/api/sweep", body, signal);
-    const reader = resp.body.getReader();
-    const decoder = new TextDecoder();
-    let buffer = "";
+    await readLines(resp, onMessage);
+  },
+
+  /**
+   * Run a dynamic simulation (POST /api/simulate): onMessage receives each NDJSON line as it arrives
+   * (a frame {t, joints, links, reactions, energy, ...}, then the summary {status, message, time, steps}).
+   * A spec the server refuses throws an ApiError (422, field errors) before anything streams. Abort with
+   * the signal: the server sees the client go and stops the work.
+   */
+  async simulate(spec, onMessage, signal, { timing = false } = {}) {
+    // timing: each frame also carries computed_at (the server's clock when it was computed)
+    const resp = await request("POST", timing ? "/api/simulate?timing=true" : "/api/simulate", spec, signal);
+    await readLines(resp, onMessage);
+  },
+};
+
+/** Feed every complete line of an NDJSON response body to onMessage (parsed), as the bytes arrive. */
+async function readLines(resp, onMessage) {
+  const reader = resp.body.getReader();
+  const decoder = new TextDecoder();
+  let buffer = "";
+  try {
     for (;;) {
       const { value, done } = await reader.read();
       if (value) buffer += decoder.decode(value, { stream: true });
@@ -67,9 +139,12 @@ export const api = {
       }
       if (done) break;
     }
-    if (buffer.trim()) onMessage(JSON.parse(buffer));
-  },
-};
+  } finally {
+    reader.releaseLock();
+  }
+  buffer += decoder.decode();
+  if (buffer.trim()) onMessage(JSON.parse(buffer));
+}
 
 /**
  * Live solving over WS /api/live. Every edit is sent at once: the server works on one message at a
@@ -103,7 +178,7 @@ export class LiveClient {
   connect() {
     if (this.ws && this.ws.readyState <= WebSocket.OPEN) return;
     const proto = location.protocol === "https:" ? "wss" : "ws";
-    const ws = new WebSocket(`${proto}://${location.host}/api/live`);
+    const ws = new WebSocket(`${proto}://${location.host}/api/live?session=${encodeURIComponent(session)}`);
     this.ws = ws;
     this.onState("connecting");
     ws.onopen = () => {

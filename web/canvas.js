@@ -5,7 +5,7 @@
 import { View, renderSVG, gridMarkup, forceRef, forceTip, FORCE_PX, STYLE } from "./draw.js";
 import { unitsOf } from "./util.js";
 import { niceStep, linkPreview, scaledDeformed, undeformedSampler } from "./geometry.js";
-import { nextId, jointById, setSupport, bounds } from "./spec.js";
+import { nextId, jointById, setSupport, bounds, timeVarying } from "./spec.js";
 
 const SNAP_JOINT_PX = 10;
 const TOUCH_SNAP_PX = 24; // a finger is less precise: a tap this close to a joint or handle hits it
@@ -293,6 +293,8 @@ export class Canvas {
     if (e.button !== 0) return;
     if (hit && hit.kind === "load-handle" && tool !== "measure") {
       this.store.select({ kind: "load", index: hit.index });
+      const ld = this.store.spec.loads[hit.index];
+      if (ld && (timeVarying(ld, "Fx") || timeVarying(ld, "Fy"))) return; // a force that varies in time: edit it in the panel
       this.startGesture(e, { type: "load", index: hit.index, fref: forceRef(this.store.spec), start: sp, moved: false, slop: touchSlop });
       return;
     }

@@ -4,7 +4,7 @@
 // the SVG so that an exported file looks the same as the screen.
 
 import { esc, fmt, unitsOf } from "./util.js";
-import { jointById, loadFields, parseFieldPath } from "./spec.js";
+import { jointById, loadFields, parseFieldPath, glyphValue, loadValue, describeValue } from "./spec.js";
 import {
   linkPreview, scaledDeformed, undeformedLine, undeformedSampler, momentColor, momentStops, maxMoment, niceStep,
   stressColor, stressStops, maxStress,
@@ -52,6 +52,8 @@ export const STYLE = `
 .err-badge{fill:#d32f2f}
 .err-mark{font:bold 11px sans-serif;fill:#fff}
 .err-text{font:11px sans-serif;fill:#b71c1c;paint-order:stroke;stroke:#fff;stroke-width:3px}
+.mass{fill:#546e7a;fill-opacity:.35;stroke:#37474f;stroke-width:1.2}
+.mass-label{font:10px sans-serif;fill:#37474f;paint-order:stroke;stroke:#fff;stroke-width:3px}
 .select-box{fill:rgba(31,119,255,.08);stroke:#1f77ff;stroke-width:1;stroke-dasharray:4 3}
 .measure{stroke:#00796b;stroke-width:1.4;fill:none}
 .measure.def{stroke:#c2185b}
@@ -173,13 +175,13 @@ function momentArc(c, value, r, cls, headCls) {
 /** Geometry of the load glyphs: where the force handle sits etc. (also used for hit tests). */
 export function forceRef(spec) {
   let m = 0;
-  for (const ld of spec.loads) m = Math.max(m, Math.hypot(ld.Fx || 0, ld.Fy || 0));
+  for (const ld of spec.loads) m = Math.max(m, Math.hypot(glyphValue(ld, "Fx") || 0, glyphValue(ld, "Fy") || 0));
   return m || 1;
 }
 
 export function forceTip(view, joint, load, fref) {
   const [x, y] = view.toScreen(joint.x, joint.y);
-  const fx = load.Fx || 0, fy = load.Fy || 0;
+  const fx = glyphValue(load, "Fx") || 0, fy = glyphValue(load, "Fy") || 0;
   const mag = Math.hypot(fx, fy);
   if (!mag) return [x + FORCE_PX * 0.3, y];
   const len = Math.max(12, (FORCE_PX * mag) / fref);
@@ -192,7 +194,8 @@ function loadGlyph(view, spec, load, index, units, fref, selected, slot) {
   const c = view.toScreen(joint.x, joint.y);
   const parts = [];
   const labels = [];
-  const hasF = load.Fx != null || load.Fy != null;
+  const g = (f) => glyphValue(load, f);
+  const hasF = g("Fx") != null || g("Fy") != null;
   if (hasF) {
     const tip = forceTip(view, joint, load, fref);
     const d = [tip[0] - c[0], tip[1] - c[1]], n = Math.hypot(...d) || 1;
@@ -200,9 +203,9 @@ function loadGlyph(view, spec, load, index, units, fref, selected, slot) {
     parts.push(arrowHead(tip, [d[0] / n, d[1] / n], "force-head"));
     parts.push(`<circle class="handle" data-kind="load-handle" data-index="${index}" data-testid="load-handle-${index}" cx="${tip[0].toFixed(1)}" cy="${tip[1].toFixed(1)}" r="5"/>`);
   }
-  if (load.M != null) parts.push(momentArc(c, load.M, 20 + slot * 6, "force", "force-head"));
-  if (load.dx != null || load.dy != null) {
-    const dxw = load.dx || 0, dyw = load.dy || 0;
+  if (g("M") != null) parts.push(momentArc(c, g("M"), 20 + slot * 6, "force", "force-head"));
+  if (g("dx") != null || g("dy") != null) {
+    const dxw = g("dx") || 0, dyw = g("dy") || 0;
     let tip = view.toScreen(joint.x + dxw, joint.y + dyw);
     const d = [tip[0] - c[0], tip[1] - c[1]];
     const n = Math.hypot(...d);
@@ -211,14 +214,14 @@ function loadGlyph(view, spec, load, index, units, fref, selected, slot) {
     parts.push(`<line class="disp" x1="${c[0].toFixed(1)}" y1="${c[1].toFixed(1)}" x2="${tip[0].toFixed(1)}" y2="${tip[1].toFixed(1)}"/>`);
     parts.push(arrowHead(tip, u, "disp-head"));
   }
-  if (load.rotation != null) parts.push(momentArc(c, load.rotation, 26 + slot * 6, "disp", "disp-head"));
+  if (g("rotation") != null) parts.push(momentArc(c, g("rotation"), 26 + slot * 6, "disp", "disp-head"));
   for (const f of loadFields(load)) {
     const unit = { Fx: units.force, Fy: units.force, M: units.moment, dx: units.length, dy: units.length, rotation: "rad" }[f];
-    labels.push(`${f === "rotation" ? "θ" : f} = ${fmt(load[f], 4)} ${unit}`);
+    labels.push(`${f === "rotation" ? "θ" : f} = ${describeValue(loadValue(load, f), (v) => fmt(v, 4))} ${unit}`);
   }
   const lx = c[0] + 14, ly = c[1] - 26 - slot * 14 * Math.max(1, labels.length);
   const text = labels.map((t, i) => `<tspan x="${lx.toFixed(1)}" dy="${i ? 13 : 0}">${esc(t)}</tspan>`).join("");
-  const cls = load.Fx != null || load.Fy != null || load.M != null ? "load-label" : "load-label disp";
+  const cls = g("Fx") != null || g("Fy") != null || g("M") != null ? "load-label" : "load-label disp";
   return `<g class="load${selected ? " sel" : ""}" data-kind="load" data-index="${index}">${parts.join("")}
     <text class="${cls}" data-kind="load" data-index="${index}" x="${lx.toFixed(1)}" y="${ly.toFixed(1)}">${text}</text></g>`;
 }
@@ -501,8 +504,14 @@ export function renderSVG(scene) {
     anchors[i] = j ? view.toScreen(j.x, j.y).map((v, k) => v + (k ? -30 - slot * 14 : 14)) : null;
   });
 
-  // supports, joints, labels
+  // supports, point masses (dynamics), joints, labels
   spec.joints.forEach((j) => out.push(support(view, j)));
+  spec.joints.forEach((j) => {
+    if (!(j.mass > 0)) return;
+    const [x, y] = view.toScreen(j.x, j.y);
+    out.push(`<g class="point-mass" data-testid="mass-${esc(j.id)}"><rect class="mass" x="${(x - 8).toFixed(1)}" y="${(y - 8).toFixed(1)}" width="16" height="16" rx="3"/>`
+      + `<text class="mass-label" x="${(x + 10).toFixed(1)}" y="${(y + 18).toFixed(1)}">${esc(fmt(j.mass, 4))} kg</text></g>`);
+  });
   spec.joints.forEach((j, i) => {
     const [x, y] = view.toScreen(j.x, j.y);
     const cls = ["joint", j.type === "revolute" ? "revolute" : "clamped"];

@@ -2,16 +2,17 @@
 
 import { $, $$, fmt, unitsOf, parseNum, rerender, isDirty } from "./util.js";
 import { Store } from "./state.js";
-import { api, ApiError, LiveClient } from "./api.js";
+import { api, ApiError, LiveClient, sessionId } from "./api.js";
 import { Canvas, isTyping } from "./canvas.js";
 import { measureText } from "./draw.js";
 import { Tools, TOOLS } from "./tools.js";
-import { renderOutline, renderProperties, deleteSelection, setMaterials } from "./panels.js";
+import { renderOutline, renderProperties, deleteSelection, setMaterials, isDynamic } from "./panels.js";
+import { AnimationView } from "./anim.js";
 import { renderStatus, renderResultTables, selectionResultRows } from "./results.js";
 import { SweepPanel } from "./sweep.js";
 import { renderParams } from "./params.js";
 import { saveSpec, readSpecFile, exportCSV, exportSVG, exportPNG, exportDXF, svgText } from "./export.js";
-import { emptySpec, nextId, copyItems, pasteItems } from "./spec.js";
+import { emptySpec, nextId, copyItems, pasteItems, DEFAULT_TIME } from "./spec.js";
 import { niceStep } from "./geometry.js";
 import { unitFactors } from "./units.js";
 import { shareURL, specFromHash } from "./share.js";
@@ -19,7 +20,7 @@ import { shareURL, specFromHash } from "./share.js";
 const DEFAULT_EXAMPLE = "ch5_ex2_sixbar";
 
 const store = new Store();
-const display = { scale: 1, band: "auto", sweepFrame: null, liveState: null, sideTab: "edit" };
+const display = { scale: 1, band: "auto", sweepFrame: null, liveState: null, sideTab: "edit", view: "2d" };
 let solveSeq = 0;
 let pendingSolves = 0;
 
@@ -30,7 +31,7 @@ const canvas = new Canvas($("#canvas"), store, {
     errors: store.answer.kind === "errors" ? store.answer.errors : [],
     shown: display.sweepFrame
       ? { result: display.sweepFrame, current: true, failed: display.sweepFrame.status !== "converged" }
-      : store.drawableResult(),
+      : isDynamic(store.spec) ? null : store.drawableResult(), // (a dynamic spec's motion is in the Animation tab)
     scale: display.scale,
     band: display.band,
     busy: isBusy(),
@@ -66,6 +67,17 @@ const sweep = new SweepPanel($("#sweep"), store, {
   },
 });
 
+// the Animation tab: a dynamic analysis run in time (POST /api/simulate)
+const anim = new AnimationView($("#anim"), store, {
+  onErrors: (errors, text) => store.setErrors(errors, text), // the fields are marked where they belong
+  onState: () => renderStatusNow(),
+  makeDynamic: () => store.edit("dynamic analysis", (s) => {
+    s.analysis = "dynamic";
+    s.dynamics = s.dynamics || { time: { ...DEFAULT_TIME } };
+    store.selection = null; // the mechanism's properties show the time stepping
+  }),
+});
+
 function isBusy() {
   return pendingSolves > 0 || (liveOn() && live.busy);
 }
@@ -74,7 +86,16 @@ const liveOn = () => $("[data-testid=live]").checked;
 
 // ---------------------------------------------------------------- solving
 
+/** Solve (S): a static spec is solved; a dynamic one is simulated in the Animation tab. */
 async function solve() {
+  if (isDynamic(store.spec)) {
+    showView("anim");
+    return anim.run();
+  }
+  return solveStatic();
+}
+
+async function solveStatic() {
   const seq = ++solveSeq;
   const text = store.specText();
   pendingSolves++;
@@ -95,9 +116,32 @@ async function solve() {
 
 function setLive(on) {
   $("[data-testid=live]").checked = on;
-  if (on) live.request(store.specText());
+  if (on && !isDynamic(store.spec)) live.request(store.specText());
   else live.close();
   renderStatusNow();
+}
+
+/**
+ * The arc-length trace a failed solve offers (a force past a limit load): the selected load, else the first
+ * with a force; its largest force component, from 0 to its value. null when there is no force to trace.
+ */
+function traceOffer() {
+  const loads = store.spec.loads;
+  const forces = (ld) => ["Fx", "Fy", "M"].filter((f) => typeof ld[f] === "number" && ld[f] !== 0);
+  const sel = store.selection;
+  const index = sel && sel.kind === "load" && loads[sel.index] && forces(loads[sel.index]).length ? sel.index : loads.findIndex((ld) => forces(ld).length);
+  if (index < 0 || isDynamic(store.spec)) return null;
+  const ld = loads[index];
+  const field = forces(ld).reduce((a, b) => (Math.abs(ld[b]) > Math.abs(ld[a]) ? b : a));
+  const u = unitsOf(store.spec);
+  const unit = field === "M" ? u.moment : u.force;
+  return {
+    label: `${ld.joint}.${field} from 0 to ${fmt(ld[field], 4)} ${unit}`,
+    run: () => {
+      showSide("sweep");
+      sweep.traceArclength({ load: index, field, stop: ld[field] });
+    },
+  };
 }
 
 // ---------------------------------------------------------------- rendering
@@ -107,7 +151,22 @@ function renderStatusNow() {
   const liveText = liveOn()
     ? `${display.liveState ?? "…"} · ${s.received} solves${s.lastRoundTrip != null ? `, last round trip ${fmt(s.lastRoundTrip, 3)} ms` : ""}`
     : null;
-  renderStatus($("#status"), store, { busy: isBusy(), liveState: liveText, frame: display.sweepFrame ? sweep.frameInfo() : null });
+  const dynamic = isDynamic(store.spec);
+  const shown = store.shownResult();
+  renderStatus($("#status"), store, {
+    busy: isBusy(), liveState: liveText, frame: display.sweepFrame ? sweep.frameInfo() : null, dynamic,
+    trace: shown && shown.failed && !display.sweepFrame ? traceOffer() : null,
+  });
+  // a dynamic spec is simulated, not solved: Solve says so, and live solving (static) pauses
+  const solveBtn = $("[data-testid=solve]");
+  const label = dynamic ? "Simulate" : "Solve";
+  if (solveBtn.textContent !== label) {
+    solveBtn.textContent = label;
+    solveBtn.title = dynamic ? "Simulate the motion in the Animation tab (S)" : "Solve (S)";
+  }
+  const liveBox = $("[data-testid=live]");
+  liveBox.disabled = dynamic;
+  liveBox.parentElement.title = dynamic ? "Live solving is static: a dynamic analysis runs in the Animation tab" : "Re-solve on every edit and while dragging (websocket)";
   $("[data-testid=undo]").disabled = store.undoStack.length === 0;
   $("[data-testid=redo]").disabled = store.redoStack.length === 0;
   renderTipReadout();
@@ -125,7 +184,7 @@ function statusSoon() {
 }
 
 function renderTipReadout() {
-  const shown = display.sweepFrame ? { result: display.sweepFrame, current: true } : store.shownResult();
+  const shown = display.sweepFrame ? { result: display.sweepFrame, current: true } : isDynamic(store.spec) ? null : store.shownResult();
   const el = $("[data-testid=tip-readout]");
   if (!shown) {
     el.textContent = "";
@@ -210,12 +269,20 @@ store.on("change", (ev) => {
     canvas.render();
   }
   sweep.specChanged();
-  if (liveOn()) live.request(store.specText());
+  if (liveOn()) {
+    if (isDynamic(store.spec)) live.close();
+    else live.request(store.specText());
+  }
+  if (display.view === "anim" && !ev.preview) anim.renderControls();
 });
 store.on("select", () => {
   followSelection();
   renderPanels();
   canvas.render();
+  const sel = store.selection;
+  if (sel && (sel.kind === "joint" || sel.kind === "load")) {
+    anim.setJoint(sel.kind === "joint" ? store.spec.joints[sel.index]?.id : store.spec.loads[sel.index]?.joint);
+  }
 });
 store.on("answer", () => {
   // during a drag (live mode) only the canvas and the status follow each answer; the outline, the
@@ -235,8 +302,8 @@ async function loadExample(name, { solveAfter = true } = {}) {
     tools.setTool("select");
     canvas.fit();
     renderAll();
-    if (solveAfter && !liveOn()) {
-      await solve();
+    if (solveAfter && !liveOn() && !isDynamic(store.spec)) {
+      await solveStatic();
       canvas.fit();
     }
   } catch (err) {
@@ -300,7 +367,7 @@ async function openFromHash() {
   tools.setTool("select");
   canvas.fit();
   renderAll();
-  if (!liveOn()) await solve();
+  if (!liveOn() && !isDynamic(store.spec)) await solveStatic();
   canvas.fit();
   return true;
 }
@@ -349,7 +416,7 @@ function bindControls() {
       store.load(await readSpecFile(file), `open ${file.name}`);
       tools.setTool("select");
       canvas.fit();
-      if (!liveOn()) await solve();
+      if (!liveOn() && !isDynamic(store.spec)) await solveStatic();
     } catch (err) {
       store.setErrors([{ field: "", message: err.message }], store.specText());
     }
@@ -384,12 +451,15 @@ function bindControls() {
 }
 
 function showView(view) {
+  display.view = view;
   for (const b of $$("[data-view]")) b.classList.toggle("active", b.dataset.view === view);
   $("#canvas-wrap").hidden = view !== "2d";
   $("#tool-options").hidden = view !== "2d";
   $("#view3d").hidden = view !== "3d";
+  $("#anim").hidden = view !== "anim";
+  anim.show(view === "anim");
   if (view === "3d") open3D();
-  else canvas.render();
+  else if (view === "2d") canvas.render();
 }
 
 async function open3D() {
@@ -593,7 +663,13 @@ window.cmech = Object.freeze({
     return [r.left + p[0], r.top + p[1]];
   },
   sweep: () => ({ frames: sweep.frames.length, shown: sweep.shown, running: Boolean(sweep.running), done: Boolean(sweep.done),
-    playing: sweep.playing, recording: sweep.recording, video: copy(sweep.lastVideo ?? null) }),
+    playing: sweep.playing, recording: sweep.recording, video: copy(sweep.lastVideo ?? null), mode: sweep.mode,
+    field: sweep.field ?? null, values: sweep.frames.map((f) => (f ? f.value : null)), limits: copy(sweep.limits), turning: copy(sweep.turning),
+    message: sweep.done?.message ?? null }),
+  sweepFrame: () => copy(display.sweepFrame),
+  anim: () => copy(anim.state()),
+  animSeries: () => copy(anim.series()),
+  session: () => sessionId(),
   nextId: (prefix) => nextId(store.spec, prefix),
   fmt: (x, digits) => fmt(x, digits),
 });

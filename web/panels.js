@@ -4,7 +4,7 @@
 import { h, fmt, unitsOf, parseNum, parseList } from "./util.js";
 import {
   LOAD_FIELDS, SHAPES, SUPPORTS, supportOf, setSupport, renameItem, defaultShape, loadFields, parseFieldPath,
-  deleteItems,
+  deleteItems, valueKind, loadValue, setLoadValue, describeValue, DEFAULT_TIME,
 } from "./spec.js";
 import { convertSpecUnits, unitFactors } from "./units.js";
 
@@ -19,21 +19,36 @@ const MATERIAL_FIELDS = { E: true, nu: false, rho: false, yield_strength: true, 
 let fieldSeq = 0;
 const ID_RE = /^[A-Za-z_][A-Za-z0-9_-]{0,31}$/;
 
+/**
+ * The field an error is about, as the panels name it: a load value that varies in time is checked by the
+ * server as "functions.Fy" (and, a table that is not valid, also as "functions.Fy.str": the other choice of
+ * the union, which says nothing the first does not): both are the load's "Fy".
+ */
+function errorSub(field) {
+  const m = field.match(/^functions\.(Fx|Fy|M|dx|dy|rotation)(\..*)?$/);
+  return m ? m[1] : field;
+}
+
 /** Errors grouped by item key ("link-0", "spec"). */
 export function groupErrors(errors) {
   const out = new Map();
+  const union = (e) => /\.functions\.\w+\.str$/.test(e.field || "")
+    && errors.some((o) => o !== e && o.field === e.field.slice(0, -4));
   for (const e of errors) {
+    if (union(e)) continue;
     const p = parseFieldPath(e.field);
     const key = p.kind === "spec" ? "spec" : `${p.kind}-${p.index}`;
     if (!out.has(key)) out.set(key, []);
-    out.get(key).push({ ...e, sub: p.field });
+    out.get(key).push({ ...e, sub: p.kind === "load" ? errorSub(p.field) : p.field });
   }
   return out;
 }
 
+export const isDynamic = (spec) => spec.analysis === "dynamic";
+
 export function describeLoad(load, u) {
   const unit = { Fx: u.force, Fy: u.force, M: u.moment, dx: u.length, dy: u.length, rotation: "rad" };
-  const parts = loadFields(load).map((f) => `${f} ${fmt(load[f], 4)} ${unit[f]}`);
+  const parts = loadFields(load).map((f) => `${f} ${describeValue(loadValue(load, f), (v) => fmt(v, 4))} ${unit[f]}`);
   if (load.unknown && load.unknown.length) parts.push(`unknown ${load.unknown.join(", ")}`);
   if (load.follower) parts.push("follower");
   return parts.join(", ") || "(empty)";
@@ -91,11 +106,11 @@ export function renderOutline(container, store, errors) {
   const count = store.selectedItems().length;
   container.replaceChildren(...[
     h("div", { class: "outline-spec", onclick: () => store.select(null) },
-      h("strong", {}, spec.name || "untitled"), ` · ${u.length}, ${u.force}`, specErrs),
+      h("strong", {}, spec.name || "untitled"), ` · ${u.length}, ${u.force}${isDynamic(spec) ? " · dynamic" : ""}`, specErrs),
     count > 1 ? h("div", { class: "muted", testid: "selection-count" }, `${count} items selected`) : null,
     h("h4", {}, `Joints (${spec.joints.length})`),
     list("joints", spec.joints.map((j, i) => item("joint", i, j.id,
-      `(${fmt(j.x, 4)}, ${fmt(j.y, 4)}) ${j.type === "revolute" ? "pin" : ""} ${supportOf(j) === "none" ? "" : SUPPORTS[supportOf(j)]}`))),
+      `(${fmt(j.x, 4)}, ${fmt(j.y, 4)}) ${j.type === "revolute" ? "pin" : ""} ${supportOf(j) === "none" ? "" : SUPPORTS[supportOf(j)]}${j.mass ? ` · ${fmt(j.mass, 4)} kg` : ""}`))),
     h("h4", {}, `Links (${spec.links.length})`),
     list("links", spec.links.map((l, i) => item("link", i, l.id,
       `${l.start}→${l.end} ${l.shape?.type && l.shape.type !== "straight" ? l.shape.type : ""}${l.line_load ? " · line load" : ""}`))),
@@ -112,8 +127,9 @@ class Form {
     this.used = new Set();
   }
 
-  row(label, field, control, unit) {
-    const errs = this.errors.filter((e) => e.sub === field || (field && e.sub.startsWith(`${field}.`)));
+  /** A labelled row; it shows the errors of `field` (and of its sub-fields unless `exact`) and of `also`. */
+  row(label, field, control, unit, { exact = false, also = [] } = {}) {
+    const errs = this.errors.filter((e) => e.sub === field || (!exact && field && e.sub.startsWith(`${field}.`)) || also.includes(e.sub));
     errs.forEach((e) => this.used.add(e));
     if (errs.length) control.classList.add("invalid");
     // the label names its field (for screen readers, and a click on it focuses the field)
@@ -126,7 +142,7 @@ class Form {
   }
 
   /** A number field; required fields refuse empty input. set(spec, value|null). */
-  number(label, field, value, unit, set, { required = false, placeholder } = {}) {
+  number(label, field, value, unit, set, { required = false, placeholder, also } = {}) {
     const input = h("input", { type: "text", inputmode: "decimal", value: value ?? "", testid: `prop-${field}`, placeholder: placeholder ?? (required ? "" : "—") });
     input.addEventListener("change", () => {
       const v = parseNum(input.value);
@@ -137,7 +153,7 @@ class Form {
       }
       this.store.edit(`set ${field}`, (spec) => set(spec, v));
     });
-    return this.row(label, field, input, unit);
+    return this.row(label, field, input, unit, { also });
   }
 
   text(label, field, value, set, { validate } = {}) {
@@ -154,17 +170,84 @@ class Form {
     return this.row(label, field, input);
   }
 
-  select(label, field, value, options, set) {
+  select(label, field, value, options, set, { exact = false, also } = {}) {
     const sel = h("select", { testid: `prop-${field}` },
       Object.entries(options).map(([v, l]) => h("option", { value: v, selected: v === value ? "" : null }, l)));
     sel.addEventListener("change", () => this.store.edit(`set ${field}`, (spec) => set(spec, sel.value)));
-    return this.row(label, field, sel);
+    return this.row(label, field, sel, null, { exact, also });
   }
 
   check(label, field, value, set) {
     const box = h("input", { type: "checkbox", checked: Boolean(value), testid: `prop-${field}` });
     box.addEventListener("change", () => this.store.edit(`set ${field}`, (spec) => set(spec, box.checked)));
     return this.row(label, field, box);
+  }
+
+  /**
+   * A load value of a dynamic analysis: a number or a formula in t typed in one field, or a table of
+   * (t, value) rows; `get()` is the value as given, `set(spec, v)` stores a number, text, table or null.
+   */
+  timeValue(label, field, value, unit, set) {
+    const kind = valueKind(value);
+    const mode = h("select", { testid: `prop-${field}-kind`, "aria-label": `${label}: a value or a table over time` },
+      h("option", { value: "value", selected: kind !== "table" ? "" : null }, "value or f(t)"),
+      h("option", { value: "table", selected: kind === "table" ? "" : null }, "table"));
+    mode.addEventListener("change", () => this.store.edit(`set ${field}`, (spec) => {
+      if (mode.value === "table") {
+        const v0 = typeof value === "number" ? value : 0;
+        return set(spec, { t: [0, 1], value: [v0, v0] });
+      }
+      const first = kind === "table" && Array.isArray(value.value) && Number.isFinite(value.value[0]) ? value.value[0] : 0;
+      return set(spec, first);
+    }));
+    if (kind !== "table") {
+      const input = h("input", {
+        type: "text", value: kind === "none" ? "" : String(value), testid: `prop-${field}`, placeholder: "—", "aria-label": `${label}${unit ? ` [${unit}]` : ""}`,
+        title: "a number, or a formula in t (s), e.g. 0.5*sin(2*pi*3*t) or min(t, 1)",
+      });
+      input.addEventListener("change", () => {
+        const v = numberOrFormula(input.value);
+        this.store.edit(`set ${field}`, (spec) => set(spec, v));
+      });
+      return this.row(label, field, h("span", { class: "time-value" }, input, mode), unit);
+    }
+    const rows = value.t.map((t, r) => {
+      const cellInput = (key, k, v) => {
+        const input = h("input", { type: "text", size: 6, value: v ?? "", testid: `prop-${field}-${key}-${r}`, "aria-label": `${label} ${key === "t" ? "time" : "value"} ${r + 1}` });
+        input.addEventListener("change", () => {
+          const n = parseNum(input.value);
+          if (n === null || Number.isNaN(n)) {
+            input.classList.add("invalid");
+            input.title = "enter a number";
+            return;
+          }
+          this.store.edit(`set ${field}`, (spec) => {
+            const tab = { t: [...value.t], value: [...value.value] };
+            tab[k][r] = n;
+            return set(spec, tab);
+          });
+        });
+        return h("td", {}, input);
+      };
+      return h("tr", {},
+        cellInput("t", "t", t), cellInput("v", "value", value.value[r]),
+        h("td", {}, h("button", {
+          class: "small", testid: `prop-${field}-del-${r}`, title: "delete this row", disabled: value.t.length < 2 ? "" : null,
+          onclick: () => this.store.edit(`set ${field}`, (spec) => set(spec, { t: value.t.filter((_, k) => k !== r), value: value.value.filter((_, k) => k !== r) })),
+        }, "×")));
+    });
+    const add = h("button", {
+      class: "small", testid: `prop-${field}-add`, title: "a row after the last",
+      onclick: () => this.store.edit(`set ${field}`, (spec) => {
+        const n = value.t.length, last = value.t[n - 1] ?? 0;
+        const dt = n > 1 ? last - value.t[n - 2] : 0.1;
+        return set(spec, { t: [...value.t, Number((last + (dt > 0 ? dt : 0.1)).toPrecision(12))], value: [...value.value, value.value[n - 1] ?? 0] });
+      }),
+    }, "+ row");
+    const tab = h("table", { class: "data time-table", testid: `prop-${field}-table` },
+      h("thead", {}, h("tr", {}, h("th", {}, "t [s]"), h("th", {}, `value${unit ? ` [${unit}]` : ""}`), h("th", {}, ""))),
+      h("tbody", {}, rows));
+    return this.row(label, field, h("div", { class: "time-table-box" }, mode, tab, add), null);
   }
 
   /** Errors of the item that no row claimed. */
@@ -189,6 +272,9 @@ function jointForm(f, store, i, u) {
     f.select("joint type", "type", j.type || "clamped", { clamped: "clamped (rigid)", revolute: "revolute (pin)" }, (s, v) => (s.joints[i].type = v)),
     f.select("support", "ground", sup, SUPPORTS, (s, v) => setSupport(s.joints[i], v)),
   ];
+  if (isDynamic(store.spec) || j.mass != null) {
+    rows.push(f.number("point mass", "mass", j.mass, "kg (SI)", (s, v) => setOpt(s.joints[i], "mass", v)));
+  }
   if (sup === "slider") {
     const dir = j.ground.slider;
     rows.push(f.number("slider dx", "ground.slider.0", dir[0], "", (s, v) => (s.joints[i].ground.slider[0] = v ?? 0)));
@@ -303,6 +389,43 @@ function lineLoadRows(f, link, i, u) {
   return rows;
 }
 
+/** A steel strip 10 x 1 mm, in the spec's units (a link given a section by the editor). */
+function defaultSection(s) {
+  const k = unitFactors({ length: "m", force: "N" }, s.units || {}) || (() => 1);
+  const tidy = (x) => Number(x.toPrecision(12));
+  return { E: tidy(2e11 * k("stress")), b: tidy(0.01 * k("length")), h: tidy(0.001 * k("length")) };
+}
+
+/**
+ * Dynamic analysis: what the link's mass comes from, its section's rho (kg/m³) and area (A, or b × h), or
+ * what is missing; "give it a section" turns an EI link into a steel strip of the same stiffness' kind.
+ */
+function massRow(f, store, i, u) {
+  const link = store.spec.links[i];
+  const sec = link.section;
+  let text, ok = false, fix = null;
+  if (link.rigid) text = "a rigid link has no mass model in motion (give it a section with ρ)";
+  else if (!sec) {
+    text = "a link in motion needs its mass: a section with ρ and an area";
+    fix = h("button", {
+      class: "small", testid: "give-section",
+      onclick: () => store.edit("give the link a section", (s) => {
+        const l = s.links[i];
+        delete l.EI;
+        l.section = { ...defaultSection(s), rho: 7850 };
+      }),
+    }, "give it a section (steel)");
+  } else {
+    const rho = sec.rho ?? materialValue(store.spec, sec.material, "rho");
+    const area = sec.A != null ? `A ${fmt(sec.A, 4)} ${u.area}` : sec.b != null && sec.h != null ? `A = b×h = ${fmt(sec.b * sec.h, 4)} ${u.area}` : null;
+    const missing = [rho == null ? "ρ (section rho, kg/m³)" : null, area == null ? "an area (A, or b and h)" : null].filter(Boolean);
+    ok = !missing.length;
+    text = ok ? `ρ ${fmt(rho, 5)} kg/m³${sec.rho == null ? " (material)" : ""} · ${area}` : `missing ${missing.join(" and ")}`;
+  }
+  const info = h("span", { class: ok ? "mass-info" : "mass-info missing", testid: "link-mass" }, text);
+  return f.row("mass (motion)", "section", h("span", { class: "mass-box" }, info, fix), null, { exact: true, also: ["rigid"] });
+}
+
 function linkForm(f, store, i, u) {
   const link = store.spec.links[i];
   const ids = Object.fromEntries(store.spec.joints.map((j) => [j.id, j.id]));
@@ -318,15 +441,14 @@ function linkForm(f, store, i, u) {
       delete l.rigid;
       if (v === "EI") { delete l.section; l.EI = EI; }
       if (v === "section") {
-        // a steel strip 10 x 1 mm, in the spec's units
-        const k = unitFactors({ length: "m", force: "N" }, s.units || {}) || (() => 1);
-        const tidy = (x) => Number(x.toPrecision(12));
         delete l.EI;
-        l.section = l.section || { E: tidy(2e11 * k("stress")), b: tidy(0.01 * k("length")), h: tidy(0.001 * k("length")) };
+        // a steel strip 10 x 1 mm, in the spec's units (with steel's density in a dynamic analysis)
+        l.section = l.section || { ...defaultSection(s), ...(isDynamic(s) ? { rho: 7850 } : {}) };
       }
       if (v === "rigid") { l.rigid = true; }
     }),
   ];
+  if (isDynamic(store.spec)) rows.push(massRow(f, store, i, u));
   if (mode === "EI" || (mode === "rigid" && link.EI != null)) rows.push(f.number("EI", "EI", link.EI, u.EI, (s, v) => setOpt(s.links[i], "EI", v)));
   if (mode === "section") {
     if (MATERIALS) rows.push(materialRow(f, store, i));
@@ -356,9 +478,20 @@ function loadForm(f, store, i, u) {
   const ids = Object.fromEntries(store.spec.joints.map((j) => [j.id, j.id]));
   const unit = { Fx: u.force, Fy: u.force, M: u.moment, dx: u.length, dy: u.length, rotation: "rad" };
   const title = { Fx: "force Fx", Fy: "force Fy", M: "moment M", dx: "prescribed dx", dy: "prescribed dy", rotation: "prescribed rotation" };
+  const dynamic = isDynamic(store.spec);
+  const valueRow = (k) => {
+    const v = loadValue(ld, k);
+    // a dynamic analysis takes a number, a formula in t or a table; a static one numbers (a value in time
+    // is still shown as it is, with the server's error next to it)
+    if (dynamic || (valueKind(v) !== "number" && valueKind(v) !== "none")) {
+      return f.timeValue(title[k], k, v, unit[k], (s, val) => setLoadValue(s.loads[i], k, val));
+    }
+    return f.number(title[k], k, v, unit[k], (s, val) => setLoadValue(s.loads[i], k, val));
+  };
   return [
     f.select("joint", "joint", ld.joint, ids, (s, v) => (s.loads[i].joint = v)),
-    ...LOAD_FIELDS.map((k) => f.number(title[k], k, ld[k], unit[k], (s, v) => setOpt(s.loads[i], k, v))),
+    dynamic ? h("p", { class: "muted" }, "Dynamic analysis: a value is a number, a formula in t (s), e.g. 0.5*sin(2*pi*3*t), or a table of (t, value) rows, linear between them.") : null,
+    ...LOAD_FIELDS.map(valueRow),
     store.spec.analysis === "inverse" || ld.unknown
       ? f.row("unknown (inverse)", "unknown", h("span", { class: "checks" }, ["Fx", "Fy", "M"].map((k) => h("label", {},
         h("input", {
@@ -385,8 +518,13 @@ function specForm(f, store, u) {
   };
   return [
     f.text("name", "name", s0.name, (s, v) => (s.name = v)),
-    f.select("analysis", "analysis", s0.analysis || "forward", { forward: "forward (loads → shape)", inverse: "inverse (shape → loads)" },
-      (s, v) => setOpt(s, "analysis", v === "forward" ? null : v)),
+    f.select("analysis", "analysis", s0.analysis || "forward",
+      { forward: "static: forward (loads → shape)", inverse: "static: inverse (shape → loads)", dynamic: "dynamic (motion in time)" },
+      (s, v) => {
+        setOpt(s, "analysis", v === "forward" ? null : v);
+        if (v === "dynamic") s.dynamics = s.dynamics || { time: { ...DEFAULT_TIME } };
+        else delete s.dynamics; // (time stepping is for a dynamic analysis only; undo brings it back)
+      }, { exact: true }),
     // changing a unit converts every value of the spec (lengths, forces, moments, rigidities, stresses)
     f.select("length unit", "units.length", u.length, { m: "m", cm: "cm", mm: "mm", um: "µm", in: "in" }, (s, v) => convertSpecUnits(s, { length: v })),
     f.select("force unit", "units.force", u.force, { N: "N", kN: "kN", mN: "mN", uN: "µN", lbf: "lbf" }, (s, v) => convertSpecUnits(s, { force: v })),
@@ -394,6 +532,7 @@ function specForm(f, store, u) {
       const parts = v.split(",").map((t) => t.trim()).filter((t) => t !== "");
       setOpt(s, "gravity", parts.length === 2 && parts.every((t) => Number.isFinite(Number(t))) ? parts.map(Number) : null);
     }),
+    ...(isDynamic(s0) ? dynamicsRows(f, store, u) : []),
     h("h4", {}, "Solver"),
     f.select("method", "solver.method", sv.method || "gmsm", { gmsm: "gmsm (multiple shooting)", gsm: "gsm (single shooting)", "bounded-gn": "bounded-gn" }, setSolver("method")),
     f.number("tol", "solver.tol", sv.tol, "", setSolver("tol")),
@@ -407,6 +546,111 @@ function specForm(f, store, u) {
     f.check("stability test", "solver.stability", sv.stability !== false, (s, v) => setSolver("stability")(s, v ? null : false)),
     f.check("stable path", "solver.stable_path", sv.stable_path !== false, (s, v) => setSolver("stable_path")(s, v ? null : false)),
   ];
+}
+
+/** The time stepping of a dynamic analysis: time grid, Newmark, damping, rotary inertia, the preload. */
+function dynamicsRows(f, store, u) {
+  const dyn = store.spec.dynamics || {};
+  const time = dyn.time || {};
+  const nm = dyn.newmark || {};
+  const setIn = (path, parse = (v) => v) => (s, v) => {
+    s.dynamics = s.dynamics || { time: { ...DEFAULT_TIME } };
+    let obj = s.dynamics;
+    for (const key of path.slice(0, -1)) obj = obj[key] = obj[key] || {};
+    setOpt(obj, path[path.length - 1], v === null ? null : parse(v));
+    if (path.length > 1 && path[0] !== "time" && !Object.keys(s.dynamics[path[0]]).length) delete s.dynamics[path[0]];
+  };
+  const pair = nm.a1 != null || nm.a2 != null;
+  const rows = [
+    h("h4", {}, "Dynamics (time in s)"),
+    f.number("end time", "dynamics.time.end", time.end, "s", setIn(["time", "end"]), { required: true, also: ["dynamics.time", "dynamics"] }),
+    f.number("time step", "dynamics.time.step", time.step, "s", setIn(["time", "step"]), { required: true }),
+    f.number("output every", "dynamics.time.output_every", time.output_every, "steps", setIn(["time", "output_every"], Math.round), { placeholder: "1" }),
+    f.select("integrator", "dynamics.newmark", pair ? "pair" : "sigma",
+      { sigma: "Newmark, decay factor σ", pair: "Newmark (a1, a2)" }, (s, v) => {
+        s.dynamics = s.dynamics || { time: { ...DEFAULT_TIME } };
+        if (v === "pair") s.dynamics.newmark = { a1: 0.505, a2: 0.505 };
+        else delete s.dynamics.newmark;
+      }, { exact: true }),
+  ];
+  if (pair) {
+    rows.push(f.number("a1 (γ)", "dynamics.newmark.a1", nm.a1, "", setIn(["newmark", "a1"])));
+    rows.push(f.number("a2 (2β)", "dynamics.newmark.a2", nm.a2, "", setIn(["newmark", "a2"])));
+  } else {
+    rows.push(f.number("σ (amplitude decay)", "dynamics.newmark.sigma", nm.sigma, "", setIn(["newmark", "sigma"]),
+      { placeholder: "0.005 (default)" }));
+  }
+  rows.push(f.number("mass damping", "dynamics.damping.mass", dyn.damping?.mass, "1/s", setIn(["damping", "mass"]), { placeholder: "0", also: ["dynamics.damping"] }));
+  rows.push(f.check("rotary inertia ρI of the sections", "dynamics.rotary_inertia", dyn.rotary_inertia !== false,
+    (s, v) => setIn(["rotary_inertia"])(s, v ? null : false)));
+  rows.push(preloadEditor(f, store, u));
+  return rows;
+}
+
+/**
+ * The preload: loads of a static solve whose equilibrium is the start, released at t = 0 (empty: the
+ * mechanism starts undeformed). One row per load: its joint and the values given; each cell one edit.
+ */
+function preloadEditor(f, store, u) {
+  const spec = store.spec;
+  const list = spec.dynamics?.preload || [];
+  const unit = { Fx: u.force, Fy: u.force, M: u.moment, dx: u.length, dy: u.length, rotation: "rad" };
+  const errs = (k, field) => f.errors.filter((e) => e.sub === `dynamics.preload[${k}]${field ? `.${field}` : ""}` || (!field && e.sub.startsWith(`dynamics.preload[${k}].`) && !LOAD_FIELDS.concat("joint").some((x) => e.sub === `dynamics.preload[${k}].${x}`)));
+  const claim = (list2) => list2.forEach((e) => f.used.add(e));
+  const edit = (fn) => store.edit("set preload", (s) => {
+    s.dynamics = s.dynamics || { time: { ...DEFAULT_TIME } };
+    s.dynamics.preload = s.dynamics.preload || [];
+    fn(s.dynamics.preload);
+    if (!s.dynamics.preload.length) delete s.dynamics.preload;
+  });
+  const ids = spec.joints.map((j) => j.id);
+  const body = list.map((ld, k) => {
+    const jErr = errs(k, "joint");
+    claim(jErr);
+    const joint = h("select", { testid: `preload-${k}-joint`, "aria-label": `preload ${k + 1} joint`, class: jErr.length ? "invalid" : null, title: jErr.map((e) => e.message).join("\n") || null },
+      [...new Set([...ids, ld.joint])].map((id) => h("option", { value: id, selected: id === ld.joint ? "" : null }, id)));
+    joint.addEventListener("change", () => edit((p) => { p[k].joint = joint.value; }));
+    const cells = LOAD_FIELDS.map((field) => {
+      const e = errs(k, field);
+      claim(e);
+      const input = h("input", {
+        type: "text", size: 5, value: ld[field] ?? "", testid: `preload-${k}-${field}`, placeholder: "—",
+        "aria-label": `preload ${k + 1} ${field} [${unit[field]}]`, class: e.length ? "invalid" : null, title: e.map((x) => x.message).join("\n") || null,
+      });
+      input.addEventListener("change", () => {
+        const v = parseNum(input.value);
+        if (Number.isNaN(v)) {
+          input.classList.add("invalid");
+          input.title = "enter a number, or leave empty";
+          return;
+        }
+        edit((p) => setOpt(p[k], field, v));
+      });
+      return h("td", {}, input);
+    });
+    const rest = errs(k, "");
+    claim(rest);
+    return [
+      h("tr", { testid: `preload-row-${k}` }, h("td", {}, joint), cells,
+        h("td", {}, h("button", { class: "small", testid: `preload-${k}-delete`, title: "delete this preload", onclick: () => edit((p) => p.splice(k, 1)) }, "×"))),
+      rest.length ? h("tr", {}, h("td", { colspan: 8, class: "field-error", testid: `preload-error-${k}` }, rest.map((e) => e.message).join("; "))) : null,
+    ];
+  });
+  const listErrs = f.errors.filter((e) => e.sub === "dynamics.preload");
+  claim(listErrs);
+  const free = spec.joints.filter((j) => !j.ground);
+  const add = h("button", {
+    class: "small", testid: "add-preload", disabled: spec.joints.length ? null : "",
+    onclick: () => edit((p) => p.push({ joint: (free[free.length - 1] || spec.joints[spec.joints.length - 1]).id, Fy: -1 })),
+  }, "+ preload");
+  return h("div", { class: "sub", testid: "preload" },
+    h("h4", {}, "Preload (released at t = 0)"),
+    h("p", { class: "muted" }, list.length ? "The motion starts from the static equilibrium under these loads, at rest." : "None: the mechanism starts undeformed and at rest."),
+    list.length ? h("div", { class: "table-scroll" }, h("table", { class: "data params preload-table" },
+      h("thead", {}, h("tr", {}, h("th", {}, "joint"), LOAD_FIELDS.map((x) => h("th", { title: unit[x] }, x)), h("th", {}, ""))),
+      h("tbody", {}, body.flat()))) : null,
+    listErrs.map((e) => h("div", { class: "field-error" }, e.message)),
+    add);
 }
 
 function idProblem(spec, id, current) {
@@ -455,7 +699,7 @@ export function renderProperties(container, store, errors, resultRows) {
 /** Raw JSON of the selected item (or the spec's other settings): every field, editable. */
 function jsonEditor(store, sel) {
   const spec = store.spec;
-  const OTHER = ["description", "analysis", "solver", "checks", "reference"];
+  const OTHER = ["description", "analysis", "dynamics", "solver", "checks", "reference"];
   const value = sel
     ? { joint: spec.joints, link: spec.links, load: spec.loads }[sel.kind][sel.index]
     : Object.fromEntries(OTHER.filter((k) => spec[k] !== undefined).map((k) => [k, spec[k]]));

@@ -3,7 +3,7 @@
 // the property panel; the server's errors mark the cells they name.
 
 import { h, unitsOf, parseNum } from "./util.js";
-import { LOAD_FIELDS, SHAPES, SUPPORTS, supportOf, setSupport, renameItem, defaultShape } from "./spec.js";
+import { LOAD_FIELDS, SHAPES, SUPPORTS, supportOf, setSupport, renameItem, defaultShape, loadValue, setLoadValue, valueKind } from "./spec.js";
 import { groupErrors } from "./panels.js";
 
 const ID_RE = /^[A-Za-z_][A-Za-z0-9_-]{0,31}$/;
@@ -55,6 +55,8 @@ export function renderParams(container, store, errors) {
   const head = (cols) => h("thead", {}, h("tr", {}, cols.map((c) => h("th", {}, c))));
   const joints = Object.fromEntries(spec.joints.map((j) => [j.id, j.id]));
 
+  const dynamic = spec.analysis === "dynamic";
+  const masses = dynamic || spec.joints.some((j) => j.mass != null);
   const jointRows = spec.joints.map((j, i) => row("joint", i, [
     cell("joint", i, "id", j.id, (t) => (ID_RE.test(t.trim()) && !spec.joints.some((o, k) => k !== i && o.id === t.trim())
       && !spec.links.some((l) => l.id === t.trim()) ? t.trim() : NaN), (s, v) => renameItem(s, "joint", i, v), { label: `joint ${j.id} id`, size: 5 }),
@@ -62,6 +64,7 @@ export function renderParams(container, store, errors) {
     cell("joint", i, "y", j.y, num(true), (s, v) => (s.joints[i].y = v), { label: `${j.id} y` }),
     choice("joint", i, "ground", supportOf(j), SUPPORTS, (s, v) => setSupport(s.joints[i], v), `${j.id} support`),
     choice("joint", i, "type", j.type || "clamped", { clamped: "clamped", revolute: "pin" }, (s, v) => (s.joints[i].type = v), `${j.id} joint type`),
+    masses ? cell("joint", i, "mass", j.mass ?? "", num(false), (s, v) => setOpt(s.joints[i], "mass", v), { label: `${j.id} point mass [kg]`, size: 5 }) : null,
   ]));
 
   const linkRows = spec.links.map((l, i) => {
@@ -90,11 +93,22 @@ export function renderParams(container, store, errors) {
   });
 
   const unit = { Fx: u.force, Fy: u.force, M: u.moment, dx: u.length, dy: u.length, rotation: "rad" };
+  // a dynamic analysis: a load value may be a formula in t (typed here) or a table (edited in the load's panel)
+  const valueOrFormula = (t) => {
+    const v = parseNum(t);
+    return Number.isNaN(v) ? (dynamic ? t.trim() : NaN) : v;
+  };
+  const loadCell = (ld, i, f) => {
+    const v = loadValue(ld, f);
+    const kind = valueKind(v);
+    const shown = kind === "table" ? `table (${Array.isArray(v.t) ? v.t.length : 0} points)` : v ?? "";
+    return cell("load", i, f, shown, valueOrFormula, (s, val) => setLoadValue(s.loads[i], f, val),
+      { label: `load ${i + 1} ${f} [${unit[f]}]`, size: 6, disabled: kind === "table" });
+  };
   const loadRows = spec.loads.map((ld, i) => row("load", i, [
     idCell("load", i, `${i + 1}`),
     choice("load", i, "joint", ld.joint, joints, (s, v) => (s.loads[i].joint = v), `load ${i + 1} joint`),
-    ...LOAD_FIELDS.map((f) => cell("load", i, f, ld[f] ?? "", num(false), (s, v) => setOpt(s.loads[i], f, v),
-      { label: `load ${i + 1} ${f} [${unit[f]}]`, size: 6 })),
+    ...LOAD_FIELDS.map((f) => loadCell(ld, i, f)),
   ]));
 
   const empty = (n, text) => (n ? null : h("tr", {}, h("td", { colspan: 12, class: "muted" }, text)));
@@ -102,7 +116,7 @@ export function renderParams(container, store, errors) {
     h("p", { class: "muted" }, "Every value of the mechanism; a committed cell (Enter, Tab) is one undoable edit. A value typed in E, b, h or I gives a link a section, one typed in EI removes it."),
     h("h4", {}, `Joints (${spec.joints.length})`),
     h("div", { class: "table-scroll" }, h("table", { class: "data params", testid: "params-joints" },
-      head(["id", `x [${u.length}]`, `y [${u.length}]`, "support", "type"]), h("tbody", {}, jointRows, empty(spec.joints.length, "no joints")))),
+      head(["id", `x [${u.length}]`, `y [${u.length}]`, "support", "type", masses ? "mass [kg]" : null].filter(Boolean)), h("tbody", {}, jointRows, empty(spec.joints.length, "no joints")))),
     h("h4", {}, `Links (${spec.links.length})`),
     h("div", { class: "table-scroll" }, h("table", { class: "data params", testid: "params-links" },
       head(["id", "start", "end", `EI [${u.EI}]`, `E [${u.modulus}]`, `b [${u.length}]`, `h [${u.length}]`, `I [${u.inertia}]`, "shape"]),

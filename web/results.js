@@ -41,12 +41,14 @@ function stabilityText(r) {
  * While a sweep frame is drawn (`frame`: {index, total, field, value, joint, result}) the block
  * describes that frame (its own status and load value), not the solve of the spec.
  */
-export function renderStatus(container, store, { busy, liveState, frame }) {
+export function renderStatus(container, store, { busy, liveState, frame, trace, dynamic }) {
   const errors = store.answer.kind === "errors" && !frame ? store.answer.errors : [];
-  const shown = frame ? { result: frame.result, current: true, failed: frame.result.status !== "converged" } : store.shownResult();
+  // (a dynamic spec is simulated in the Animation tab: a static answer of before does not describe it)
+  const shown = frame ? { result: frame.result, current: true, failed: frame.result.status !== "converged" } : dynamic ? null : store.shownResult();
   let state, text;
+  const idle = !shown && (store.answer.kind === "none" || (dynamic && !errors.length));
   if (busy && !frame) [state, text] = ["solving", "solving…"];
-  else if (!shown && store.answer.kind === "none") [state, text] = ["idle", "not solved yet — press Solve (S)"];
+  else if (idle) [state, text] = ["idle", dynamic ? "dynamic analysis — Simulate (S) runs it in the Animation tab" : "not solved yet — press Solve (S)"];
   else if (errors.length) [state, text] = ["error", `spec has ${errors.length} error${errors.length > 1 ? "s" : ""}`];
   else if (shown.failed) [state, text] = ["failed", "FAILED"];
   else if (isUnstable(shown.result)) {
@@ -55,7 +57,7 @@ export function renderStatus(container, store, { busy, liveState, frame }) {
       : `converged · UNSTABLE equilibrium (${st.negative_modes} negative mode${st.negative_modes === 1 ? "" : "s"})`];
   } else [state, text] = ["converged", "converged"];
   if (frame) text += ` · sweep frame ${frame.index + 1}/${frame.total}`;
-  else if (!busy && store.answer.kind !== "none" && !store.answerIsCurrent()) {
+  else if (!busy && !idle && store.answer.kind !== "none" && !store.answerIsCurrent()) {
     text += " · outdated (edited since; solve again)";
     state += " outdated";
   }
@@ -79,6 +81,12 @@ export function renderStatus(container, store, { busy, liveState, frame }) {
       h("dt", {}, "method"), h("dd", {}, `${r.method}, ${r.analysis}`),
       h("dt", {}, "stability"), h("dd", { testid: "status-stability" }, stabilityText(r))));
     for (const w of r.warnings || []) rows.push(h("div", { class: "warning" }, `⚠ ${w}`));
+    // a force solve that fails may have passed a limit load (snap-through): offer the arc-length trace
+    if (shown.failed && !frame && trace) {
+      rows.push(h("div", { class: "offer", testid: "trace-offer" },
+        `Past a limit load? Force control cannot follow a snap-through; the arc-length trace can (${trace.label}). `,
+        h("button", { class: "small primary", testid: "trace-arclength", onclick: trace.run }, "Trace it with arc-length")));
+    }
   }
   for (const e of errors) rows.push(h("div", { class: "field-error", testid: "status-error-item" }, `${e.field || "spec"}: ${e.message}`));
   if (liveState) rows.push(h("div", { class: "muted", testid: "live-state" }, `live: ${liveState}`));

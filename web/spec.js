@@ -131,10 +131,78 @@ export function defaultShape(type, link, spec) {
   }
 }
 
-/** The load field that appears in a load's description, e.g. "Fy = 1 N". */
+/** The load fields given, e.g. ["Fy"] (a value that varies in time counts, wherever the spec keeps it). */
 export function loadFields(load) {
-  return LOAD_FIELDS.filter((f) => load[f] !== undefined && load[f] !== null);
+  return LOAD_FIELDS.filter((f) => (load[f] !== undefined && load[f] !== null) || (load.functions && load.functions[f] != null));
 }
+
+// ---- load values of a dynamic analysis: a number, a formula in t (text) or a table {t: [...], value: [...]}
+
+const isTable = (v) => Boolean(v) && typeof v === "object" && !Array.isArray(v);
+
+/** What a load value is: "none" | "number" | "formula" | "table". */
+export function valueKind(v) {
+  if (v === undefined || v === null || v === "") return "none";
+  if (typeof v === "number") return "number";
+  if (typeof v === "string") return "formula";
+  return isTable(v) ? "table" : "none";
+}
+
+/** A load field's value as given: the field itself, or (a spec written by the solver) its time function. */
+export function loadValue(load, f) {
+  const fn = load.functions && load.functions[f];
+  return fn != null ? fn : load[f];
+}
+
+/** Set a load field to a number, a formula (text), a table or null (removed); any time function of it goes. */
+export function setLoadValue(load, f, v) {
+  if (load.functions && f in load.functions) {
+    delete load.functions[f];
+    if (!Object.keys(load.functions).length) delete load.functions;
+  }
+  if (v === null || v === undefined || v === "") delete load[f];
+  else load[f] = v;
+}
+
+/** Whether a load field varies in time (a formula or a table). */
+export const timeVarying = (load, f) => ["formula", "table"].includes(valueKind(loadValue(load, f)));
+
+/**
+ * The number a glyph is drawn with: a number itself, a table's largest value (by magnitude, so the arrow
+ * points the way the load acts), 1 for a formula (its direction is the field's positive one); null if none.
+ */
+export function glyphValue(load, f) {
+  const v = loadValue(load, f);
+  switch (valueKind(v)) {
+    case "number":
+      return v;
+    case "table": {
+      const vals = (Array.isArray(v.value) ? v.value : []).filter(Number.isFinite);
+      return vals.length ? vals.reduce((a, b) => (Math.abs(b) > Math.abs(a) ? b : a), 0) || 0 : 0;
+    }
+    case "formula":
+      return 1;
+    default:
+      return null;
+  }
+}
+
+/** A load value in words: "0.5", "f(t) = 0.5*sin(t)", "table of 4 points". */
+export function describeValue(v, format) {
+  switch (valueKind(v)) {
+    case "number":
+      return format(v);
+    case "formula":
+      return `${v} (t)`;
+    case "table":
+      return `table of ${Array.isArray(v.t) ? v.t.length : 0} points`;
+    default:
+      return "–";
+  }
+}
+
+/** The default time block of a new dynamic analysis (s). */
+export const DEFAULT_TIME = { end: 1, step: 0.005 };
 
 /**
  * Map an error field path ("links[0].EI", "joints[2]", "loads[1].joint", "solver.tol")

@@ -1,11 +1,26 @@
 // Sweep panel: step one load value through a range (POST /api/sweep, NDJSON),
 // plot a force-displacement curve with its stiffness, and step through frames.
+// Three ways to sweep: force steps (load control), arc-length (the API's pseudo-arc-length trace, which
+// follows the path through limit points: snap-through, snap-back) and displacement control (the joint's
+// motion prescribed and swept instead of the force: the force is then the support's reaction there).
+// Limit points are marked on the plot: the ones the arc-length trace reports, and under displacement
+// control the extremes of the plotted reaction (each one a limit load of force control).
 
 import { h, fmt, unitsOf, parseNum, download, esc } from "./util.js";
 import { LOAD_FIELDS, normalizeErrors } from "./spec.js";
 import { api } from "./api.js";
 
 const DEFAULT_STEPS = 21;
+
+export const MODES = {
+  force: "force steps (load control)",
+  arclength: "arc-length (through limit points)",
+  displacement: "displacement control",
+};
+const FORCE_TO_MOTION = { Fx: "dx", Fy: "dy", M: "rotation" };
+const MOTION_TO_FORCE = { dx: "Fx", dy: "Fy", rotation: "M" };
+const FORCES = ["Fx", "Fy", "M"];
+const MOTIONS = ["dx", "dy", "rotation"];
 
 /** Columns of one frame: joint dx/dy/rotation, reactions Rx/Ry/RM (as the server names them). */
 function frameColumns(result) {
@@ -59,7 +74,11 @@ export class SweepPanel {
     this.player = null; // interval of the playback
     this.fps = 8;
     this.recording = false;
-    this.form = { load: 0, field: null, start: 0, stop: null, steps: DEFAULT_STEPS };
+    this.form = { load: 0, field: null, start: 0, stop: null, steps: DEFAULT_STEPS, mode: "force" };
+    this.limits = []; // limit points of the last run: [{kind, value, frame, x?, y?, joints?}]
+    this.turning = []; // arc-length: frames just past a turn of the load
+    this.critical = []; // arc-length: critical points the server located (when it sends them)
+    this.mode = "force"; // the last run's mode
     this.frames = []; // [{value, result, cols}]
     this.done = null;
     this.errors = [];
@@ -91,11 +110,61 @@ export class SweepPanel {
     }
   }
 
+  /** The fields a mode sweeps: a force under load control and arc-length, a motion under displacement control. */
+  fieldsOf(mode) {
+    return mode === "displacement" ? MOTIONS : mode === "arclength" ? FORCES.concat(MOTIONS) : LOAD_FIELDS;
+  }
+
   swept() {
     const spec = this.store.spec;
     const ld = spec.loads[this.form.load];
-    const field = this.form.field && ld ? this.form.field : ld ? (LOAD_FIELDS.find((f) => ld[f] != null) ?? "Fy") : "Fy";
-    return { ld, field };
+    const mode = this.form.mode;
+    const choices = this.fieldsOf(mode);
+    let field = this.form.field && choices.includes(this.form.field) ? this.form.field : null;
+    if (!field && ld) {
+      const given = LOAD_FIELDS.find((f) => ld[f] != null) ?? "Fy";
+      field = mode === "displacement" ? (FORCE_TO_MOTION[given] ?? given) : choices.includes(given) ? given : "Fy";
+    }
+    return { ld, field: field ?? (mode === "displacement" ? "dy" : "Fy") };
+  }
+
+  /** The default end of the range: the load's own value; under displacement control a quarter of the mechanism's size, the way the force pushes. */
+  defaultStop(ld, field) {
+    if (!ld) return 1;
+    if (this.form.mode === "displacement" && ld[field] == null) {
+      const force = ld[MOTION_TO_FORCE[field]];
+      const xs = this.store.spec.joints.map((j) => j.x), ys = this.store.spec.joints.map((j) => j.y);
+      const size = Math.max(Math.max(...xs) - Math.min(...xs), Math.max(...ys) - Math.min(...ys)) || 1;
+      const mag = field === "rotation" ? 0.5 : Number((0.25 * size).toPrecision(2));
+      return typeof force === "number" && force < 0 ? -mag : mag;
+    }
+    return typeof ld[field] === "number" ? ld[field] || 1 : 1;
+  }
+
+  /**
+   * The spec a sweep runs on: as it is, except under displacement control, where the swept load's force
+   * in that direction gives way to the prescribed motion (starting at the sweep's first value).
+   */
+  sweptSpec(field) {
+    const spec = JSON.parse(this.store.specText());
+    if (this.form.mode !== "displacement") return spec;
+    const ld = spec.loads[this.form.load];
+    const force = MOTION_TO_FORCE[field];
+    if (ld && force) {
+      delete ld[force];
+      if (ld.functions) delete ld.functions[force];
+      ld[field] = this.form.start;
+      if (ld.Fx == null && ld.Fy == null) delete ld.follower;
+    }
+    return spec;
+  }
+
+  /** Trace one load with arc-length from 0 to `stop` (a live drag that failed past a limit load). */
+  traceArclength({ load, field, stop }) {
+    this.pause();
+    this.form = { ...this.form, mode: "arclength", load, field, start: 0, stop, steps: DEFAULT_STEPS };
+    this.render();
+    return this.run();
   }
 
   async run() {
@@ -106,16 +175,22 @@ export class SweepPanel {
       this.errors = [{ field: "load", message: "add a load first: the sweep changes one load's value" }];
       return this.render();
     }
-    const stop = this.form.stop ?? (ld[field] || 1);
-    const body = { spec: this.store.spec, load: this.form.load, field, start: this.form.start, stop, steps: this.form.steps };
+    const mode = this.form.mode;
+    const stop = this.form.stop ?? this.defaultStop(ld, field);
+    const body = { spec: this.sweptSpec(field), load: this.form.load, field, start: this.form.start, stop, steps: this.form.steps };
+    if (mode === "arclength") body.arclength = true;
     this.frames = [];
     this.done = null;
     this.errors = [];
+    this.limits = [];
+    this.turning = [];
+    this.critical = [];
+    this.mode = mode;
     this.specText = this.store.specText();
     this.running = new AbortController();
     this.field = field;
     this.joint = ld.joint;
-    const key = `${this.form.load}:${field}`;
+    const key = `${this.form.load}:${field}:${mode}`;
     if (key !== this.lastKey) this.axes = defaultAxes(ld.joint, field);
     this.lastKey = key;
     this.render();
@@ -129,6 +204,8 @@ export class SweepPanel {
           this.renderLive();
         } else if (msg.type === "done") {
           this.done = msg;
+          this.turning = Array.isArray(msg.turning_points) ? msg.turning_points : [];
+          this.critical = Array.isArray(msg.critical_points) ? msg.critical_points : [];
         } else if (msg.type === "error") {
           this.errors = normalizeErrors(msg.detail);
         }
@@ -138,7 +215,63 @@ export class SweepPanel {
     }
     this.elapsed = this.done?.elapsed ?? (performance.now() - t0) / 1000;
     this.running = null;
+    this.limits = this.findLimits();
     this.render();
+  }
+
+  /**
+   * The limit points of the last run, for the plot: arc-length traces mark the critical points the server
+   * located (or, without them, the frames where the load turns back); displacement control marks where the
+   * plotted reaction passes an extreme (a limit load of force control). [{kind, value, frame, at}]
+   */
+  findLimits() {
+    const frames = this.frames;
+    if (this.mode === "arclength") {
+      // (limit points only: the bifurcations the server also locates are stability changes, not turns)
+      const located = this.critical.filter((c) => (c.kind || "limit") === "limit");
+      if (located.length) {
+        return located.map((c) => ({ kind: "limit", value: c.value, frame: Math.max(0, (c.after_frame ?? 1) - 1), joints: c.joints || null }));
+      }
+      return this.turning.filter((k) => k >= 1 && frames[k] && frames[k - 1]).map((k) => {
+        // the frames either side of the turn: the one further the way the load was going is the nearer
+        const before = frames[k - 2] ?? frames[k - 1];
+        const rising = frames[k - 1].value >= before.value;
+        const a = frames[k - 1], b = frames[k];
+        const pick = (rising ? b.value > a.value : b.value < a.value) ? k : k - 1;
+        return { kind: "limit", value: frames[pick].value, frame: pick, joints: null };
+      });
+    }
+    if (this.mode === "displacement") {
+      const y = this.frames.map((fr) => (fr && fr.result.status === "converged" ? fr.cols[`${this.joint}.${{ dx: "Rx", dy: "Ry", rotation: "RM" }[this.field]}`] : NaN));
+      const out = [];
+      for (let k = 1; k + 1 < y.length; k++) {
+        const [a, b, c] = [y[k - 1], y[k], y[k + 1]];
+        if (![a, b, c].every(Number.isFinite)) continue;
+        if ((b > a && b >= c) || (b < a && b <= c)) out.push({ kind: "limit", value: b, frame: k, joints: null });
+      }
+      return out;
+    }
+    return [];
+  }
+
+  /** The plot point of a limit point under the current axes, or null. */
+  limitXY(lp) {
+    const get = (name) => {
+      if (name === "value") return this.mode === "arclength" ? lp.value : this.frames[lp.frame]?.value;
+      const [id, q] = name.split(".");
+      if (lp.joints && lp.joints[id] && q in lp.joints[id]) return lp.joints[id][q];
+      return this.frames[lp.frame]?.cols[name];
+    };
+    const x = get(this.axes.x), y = get(this.axes.y);
+    return Number.isFinite(x) && Number.isFinite(y) ? [x, y] : null;
+  }
+
+  /** A force sweep whose frames fail after converged ones: it has likely run past a limit load. */
+  failedPastLimit() {
+    if (this.mode !== "force" || this.running || !FORCES.includes(this.field)) return false;
+    const fr = this.frames.filter(Boolean);
+    const firstBad = fr.findIndex((f) => f.result.status !== "converged");
+    return firstBad > 0;
   }
 
   cancel() {
@@ -272,6 +405,9 @@ export class SweepPanel {
       let [x0, x1, y0, y1] = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
       if (x1 - x0 < 1e-300) [x0, x1] = [x0 - 1, x1 + 1];
       if (y1 - y0 < 1e-300) [y0, y1] = [y0 - 1, y1 + 1];
+      // a little room around the curve, for the markers and their labels
+      const px = 0.03 * (x1 - x0), py = 0.07 * (y1 - y0);
+      [x0, x1, y0, y1] = [x0 - px, x1 + px, y0 - py, y1 + py];
       const sx = (x) => m.l + ((x - x0) / (x1 - x0)) * (w - m.l - m.r);
       const sy = (y) => hgt - m.b - ((y - y0) / (y1 - y0)) * (hgt - m.t - m.b);
       for (const t of ticks(x0, x1)) out.push(`<line x1="${sx(t)}" x2="${sx(t)}" y1="${m.t}" y2="${hgt - m.b}" stroke="#eee"/><text x="${sx(t)}" y="${hgt - m.b + 13}" font-size="10" text-anchor="middle">${fmt(t, 3)}</text>`);
@@ -281,6 +417,13 @@ export class SweepPanel {
         // unstable equilibria: hollow orange markers (the curve's unstable parts)
         const attrs = p[2] ? `r="2.6" fill="#fff" stroke="#ef6c00" stroke-width="1.4" data-unstable="1"` : `r="1.8" fill="#d62728"`;
         out.push(`<circle cx="${sx(p[0]).toFixed(1)}" cy="${sy(p[1]).toFixed(1)}" ${attrs}/>`);
+      }
+      for (const lp of this.limits) {
+        const p = this.limitXY(lp);
+        if (!p) continue;
+        const [x, y] = [sx(p[0]), sy(p[1])];
+        out.push(`<path data-testid="limit-point" data-kind="${esc(lp.kind)}" data-value="${lp.value}" d="M${x.toFixed(1)},${(y - 6).toFixed(1)} l6,6 l-6,6 l-6,-6 z" fill="#6a1b9a" stroke="#fff" stroke-width="1"><title>${esc(lp.kind)} point: ${esc(fmt(lp.value, 5))}</title></path>`);
+        out.push(`<text x="${(x + 8).toFixed(1)}" y="${(y - 6).toFixed(1)}" font-size="10" fill="#6a1b9a">${esc(lp.kind === "bifurcation" ? "bifurcation" : "limit")} ${esc(fmt(lp.value, 4))}</text>`);
       }
       const cur = this.shown !== null && this.frames[this.shown];
       if (cur) {
@@ -345,6 +488,13 @@ export class SweepPanel {
       ? `frame ${this.shown + 1}/${n}: ${this.field} = ${fmt(fr.value, 4)} ${unitOf(this.field, u)} · ${fr.result.status}`
       : `${n} frames`;
     this.container.querySelector("[data-testid=sweep-stiffness]").textContent = this.stiffnessText();
+    const limits = this.container.querySelector("[data-testid=sweep-limits]");
+    if (limits) {
+      const fu = unitOf(this.sweptField(), u);
+      limits.textContent = this.limits.length
+        ? `${this.limits.length} limit point${this.limits.length > 1 ? "s" : ""}: ${this.limits.map((lp) => `${lp.kind === "bifurcation" ? "bifurcation" : "limit"} at ${this.mode === "displacement" ? `reaction ${fmt(lp.value, 4)} ${unitOf(`x.${{ dx: "Rx", dy: "Ry", rotation: "RM" }[this.field]}`, u)} (frame ${lp.frame + 1})` : `${this.field} = ${fmt(lp.value, 4)} ${fu}`}`).join("; ")}`
+        : this.done && this.mode !== "force" ? "no limit point on this range" : "";
+    }
   }
 
   render() {
@@ -361,17 +511,35 @@ export class SweepPanel {
       } }), unit ? h("span", { class: "unit" }, unit) : null);
     const loadSel = h("select", { testid: "sweep-load", onchange: (e) => { this.form.load = Number(e.target.value); this.form.field = null; this.render(); } },
       spec.loads.map((l, i) => h("option", { value: i, selected: i === this.form.load ? "" : null }, `${i + 1}: at ${l.joint}`)));
-    const fieldSel = h("select", { testid: "sweep-field", onchange: (e) => { this.form.field = e.target.value; this.render(); } },
-      LOAD_FIELDS.map((f) => h("option", { value: f, selected: f === field ? "" : null }, f)));
-    const colNames = ["value", ...Object.keys(this.frames.find(Boolean)?.cols || frameColumnsFromSpec(spec))];
+    const fieldSel = h("select", { testid: "sweep-field", "aria-label": "the load's field swept", onchange: (e) => { this.form.field = e.target.value; this.render(); } },
+      this.fieldsOf(this.form.mode).map((f) => h("option", { value: f, selected: f === field ? "" : null }, f)));
+    const modeSel = h("select", { testid: "sweep-mode", "aria-label": "how to sweep", onchange: (e) => {
+      this.form.mode = e.target.value;
+      this.form.field = null;
+      this.form.stop = null;
+      if (!this.frames.length) this.axes = { x: null, y: "value" }; // the new field's default axes
+      this.render();
+    } }, Object.entries(MODES).map(([v, l]) => h("option", { value: v, selected: v === this.form.mode ? "" : null }, l)));
+    const modeHint = {
+      force: "Steps the load's value; past a limit load (snap-through) the frames fail: use arc-length there.",
+      arclength: "Follows the equilibrium path by arc length: the load may rise and fall again; limit points are marked. Steps sets the first step, the trace adapts it.",
+      displacement: "Prescribes the joint's motion instead of the force and sweeps it: the force is the reaction there, through every limit load.",
+    }[this.form.mode];
+    const colNames = ["value", ...Object.keys(this.frames.find(Boolean)?.cols || frameColumnsFromSpec(spec, this.form.mode === "displacement" ? ld?.joint : null))];
     const axisSel = (axis) => h("select", { testid: `sweep-axis-${axis}`, onchange: (e) => { this.axes[axis] = e.target.value; this.renderLive(); } },
       colNames.map((c) => h("option", { value: c, selected: c === this.axes[axis] ? "" : null }, c === "value" ? "swept value" : c)));
     if (!this.axes.x && ld) this.axes = defaultAxes(ld.joint, field);
     const slider = h("input", { type: "range", min: 0, max: Math.max(0, this.frames.length - 1), step: 1, value: this.shown ?? 0, testid: "sweep-slider", "aria-label": "sweep frame shown",
       disabled: this.frames.length === 0 ? "" : null, oninput: (e) => this.showFrame(Number(e.target.value)) });
-    const stopDefault = ld ? (ld[field] || 1) : 1;
+    const stopDefault = this.defaultStop(ld, field);
+    const trace = this.failedPastLimit() ? h("div", { class: "offer", testid: "sweep-offer" },
+      `The force sweep failed from frame ${this.frames.findIndex((f) => f && f.result.status !== "converged") + 1} on: past a limit load the equilibrium jumps (snap-through). `,
+      h("button", { class: "small primary", testid: "sweep-trace", onclick: () => this.traceArclength({ load: this.form.load, field: this.field, stop: this.form.stop ?? stopDefault }) }, "Trace it with arc-length")) : null;
     const parts = [
       h("h3", {}, "Load sweep"),
+      h("div", { class: "form-grid" },
+        h("label", { class: "opt" }, h("span", {}, "method"), modeSel)),
+      h("p", { class: "muted", testid: "sweep-mode-hint" }, modeHint),
       h("div", { class: "form-grid" },
         h("label", { class: "opt" }, h("span", {}, "load"), loadSel),
         h("label", { class: "opt" }, h("span", {}, "field"), fieldSel),
@@ -387,12 +555,14 @@ export class SweepPanel {
         h("button", { testid: "sweep-play", title: `play the frames (${this.fps} per second)`, onclick: () => this.togglePlay() }, "▶ Play"),
         h("button", { testid: "sweep-video", title: videoSupported() ? "the frames as a WebM video (as the canvas draws them)" : "this browser cannot record video (MediaRecorder)", onclick: () => this.recordVideo() }, "WebM")),
       this.errors.map((e) => h("div", { class: "field-error", testid: "sweep-error" }, `${e.field ? `${e.field}: ` : ""}${e.message}`)),
+      trace,
       h("div", { class: "form-grid" }, h("label", { class: "opt" }, h("span", {}, "x axis"), axisSel("x")), h("label", { class: "opt" }, h("span", {}, "y axis"), axisSel("y"))),
       h("div", { class: "plot", testid: "sweep-plot" }),
       h("div", { class: "stiffness" }, h("strong", {}, "stiffness: "), h("span", { testid: "sweep-stiffness" })),
+      h("div", { class: "muted", testid: "sweep-limits" }),
       slider,
       h("div", { class: "muted", testid: "sweep-frame" }),
-      this.done ? h("div", { class: "muted", testid: "sweep-done" }, `${this.frames.length} frames in ${fmt(this.elapsed, 3)} s`) : null,
+      this.done ? h("div", { class: "muted", testid: "sweep-done" }, `${this.frames.length} frames in ${fmt(this.elapsed, 3)} s${this.done.message ? ` · ${this.done.message}` : ""}`) : null,
     ];
     this.container.replaceChildren(...parts.flat().filter(Boolean));
     this.renderLive();
@@ -430,9 +600,13 @@ function defaultAxes(joint, field) {
   return { x: `${joint}.${comp}`, y: "value" };
 }
 
-function frameColumnsFromSpec(spec) {
+/** The columns a frame will have, before any: joint motions; reactions at grounds, prescribed motions and `joint`. */
+function frameColumnsFromSpec(spec, joint = null) {
   const out = {};
   for (const j of spec.joints) for (const q of ["dx", "dy", "rotation"]) out[`${j.id}.${q}`] = 0;
-  for (const j of spec.joints) if (j.ground) for (const q of ["Rx", "Ry", "RM"]) out[`${j.id}.${q}`] = 0;
+  const prescribed = new Set(spec.loads.filter((ld) => ["dx", "dy", "rotation"].some((f) => ld[f] != null)).map((ld) => ld.joint));
+  for (const j of spec.joints) {
+    if (j.ground || prescribed.has(j.id) || j.id === joint) for (const q of ["Rx", "Ry", "RM"]) out[`${j.id}.${q}`] = 0;
+  }
   return out;
 }

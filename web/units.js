@@ -38,11 +38,17 @@ export function unitFactors(from, to) {
   };
 }
 
-/** Scale a value: numbers by the factor, formula strings in u wrapped as "k*(formula)". */
+/**
+ * Scale a value: numbers by the factor, formula strings (in u, or in t) wrapped as "k*(formula)", the values
+ * of a table over time {t, value} (its times, in s, stay).
+ */
 function scaleValue(v, k) {
   if (k === 1 || v === null || v === undefined) return v;
   if (typeof v === "number") return tidy(v * k);
   if (typeof v === "string" && v.trim() !== "") return `${tidy(k)}*(${v})`;
+  if (typeof v === "object" && !Array.isArray(v) && Array.isArray(v.value)) {
+    return { ...v, value: v.value.map((x) => (typeof x === "number" ? tidy(x * k) : x)) };
+  }
   return v;
 }
 
@@ -54,7 +60,8 @@ function scaleFields(obj, table, factor) {
 /**
  * Convert every length, force, moment, rigidity, stress, area, inertia and force-per-length value of
  * `spec` (in place) from its units to `to` ({length, force}), and set spec.units. Angles, ratios,
- * slider directions, densities (kg/m³) and gravity (m/s²), which are SI or dimensionless, stay.
+ * slider directions, densities (kg/m³), gravity (m/s²), point masses (kg) and times (s), which are SI or
+ * dimensionless, stay.
  * Returns false (and changes nothing) when a unit name is unknown.
  */
 export function convertSpecUnits(spec, to) {
@@ -79,7 +86,11 @@ export function convertSpecUnits(spec, to) {
     }
     if (l.forces) scaleFields(l.forces, { h: "force", v: "force" }, factor);
   }
-  for (const ld of spec.loads || []) scaleFields(ld, LOAD, factor);
+  // loads, their values over time (a dynamic analysis), and the preload the motion starts from
+  for (const ld of [...(spec.loads || []), ...(spec.dynamics?.preload || [])]) {
+    scaleFields(ld, LOAD, factor);
+    scaleFields(ld.functions, LOAD, factor);
+  }
   if (spec.checks) {
     for (const [key, bound] of Object.entries(spec.checks)) {
       const [ident, qty] = key.split(".");

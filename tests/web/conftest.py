@@ -42,10 +42,13 @@ def browser():
         b.close()
 
 
-def open_page(browser, base_url, request, *, path="/", **context_args):
-    """A new context and page at ``path`` once the editor is ready; yields the page, then checks for page errors."""
+def open_page(browser, base_url, request, *, path="/", init_script=None, **context_args):
+    """A new context and page at ``path`` once the editor is ready; yields the page, then checks for page errors.
+    ``init_script``: JavaScript run in the page before its own scripts (e.g. a stand-in for a route)."""
     args = {"viewport": {"width": 1400, "height": 860}, "accept_downloads": True} | context_args
     context = browser.new_context(**args)
+    if init_script:
+        context.add_init_script(init_script)
     pg = context.new_page()
     problems: list[str] = []
     pg.on("pageerror", lambda exc: problems.append(f"page error: {exc}"))

@@ -268,6 +268,18 @@ def test_3d_tab_shows_the_scene(browser):
             pixels = image.open(io.BytesIO(png)).convert("RGB")
             colours = pixels.getcolors(maxcolors=1 << 16)
             assert colours is None or len(colours) > 8, "the WebGL canvas is blank"
+            # a second tab of the same browser has its own session, so its own scene: another viser URL
+            src = pg.get_attribute(tid("viser-frame"), "src")
+            sid = pg.evaluate("window.cmech.session()")
+            other = context.new_page()
+            other.goto(f"{url}/")
+            other.wait_for_selector("body[data-ready='1']", timeout=TIMEOUT)
+            other.click(tid("tab-3d"))
+            other.wait_for_function("document.querySelector(\"[data-testid='viser-frame']\").src !== ''",
+                                    timeout=TIMEOUT)
+            src2 = other.get_attribute(tid("viser-frame"), "src")
+            sid2 = other.evaluate("window.cmech.session()")
+            assert sid != sid2 and sid in src and sid2 in src2 and src != src2, (src, src2)
         except Exception:
             pg.screenshot(path="/tmp/cmech-web-test_3d_tab_shows_the_scene.png")
             raise

@@ -55,7 +55,7 @@ def serve(*extra: str):
     )
     url = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 60  # (a server with viser and its worker processes, on a busy machine)
         while True:
             if proc.poll() is not None:
                 pytest.fail(f"cmech serve exited with {proc.returncode}; see {log.name}")
@@ -64,7 +64,7 @@ def serve(*extra: str):
                 break
             except OSError:
                 if time.monotonic() > deadline:
-                    pytest.fail(f"cmech serve did not answer within 30 s; see {log.name}")
+                    pytest.fail(f"cmech serve did not answer within 60 s; see {log.name}")
                 time.sleep(0.2)
         yield url
     finally:
