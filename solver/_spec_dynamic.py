@@ -90,7 +90,8 @@ def time_function(value: Any, where: str, end: float = 1.0) -> TimeFunction:
 
 
 class TimeGrid(SpecModel):
-    """Time stepping: ``end`` and ``step`` in s; every ``output_every``-th step is an output frame.
+    """Time stepping: ``end`` and ``step`` in s (fixed steps are evened out to ``end / ceil(end / step)``, so that
+    the last one is not a sliver); every ``output_every``-th step is an output frame.
 
     ``tol`` (optional) makes the steps adaptive: each step's local error estimate (Zienkiewicz and Xie's
     ``(beta - 1/6) dt^2 |a_k+1 - a_k|`` over the mass nodes, relative to the model's reference length)

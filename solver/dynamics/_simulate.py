@@ -623,7 +623,8 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
     adaptive = tg.tol is not None
     beta_n = 0.5 * a2 - 1.0 / 6.0  # (the leading error term of Newmark's displacement)
     while mo.t < tg.end * (1.0 - 1e-12):
-        t_new = min(mo.t + dt, tg.end) if adaptive else min((step + 1) * tg.step, tg.end)
+        # (fixed steps are evened out to end at `end`: a sliver of a last step would need far more segments)
+        t_new = min(mo.t + dt, tg.end) if adaptive else min((step + 1) * (tg.end / n_steps), tg.end)
         if time.perf_counter() > deadline:
             hist.status, hist.message = "failed", (
                 f"time limit ({spec.solver.time_limit:g} s) reached at t = {mo.t:.6g} s after {step} steps; "
@@ -674,8 +675,8 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
                             f"dt {min(dts, default=dt):.3g} to {max(dts, default=dt):.3g} s, local error below "
                             f"{tg.tol:g}) to t = {tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step")
         else:
-            hist.message = (f"{n_steps} Newmark steps (a1 = {a1:.4g}, a2 = {a2:.4g}) of {tg.step:g} s to t = "
-                            f"{tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step")
+            hist.message = (f"{n_steps} Newmark steps (a1 = {a1:.4g}, a2 = {a2:.4g}) of {tg.end / n_steps:.6g} s "
+                            f"to t = {tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step")
     hist.times = np.array(times)
     hist.energy = {k: np.array(v) for k, v in series.items()}
     hist.time = time.perf_counter() - t_wall

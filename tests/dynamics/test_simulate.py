@@ -298,3 +298,11 @@ def test_adaptive_steps_meet_their_tolerance():
     assert out[1e-8][0] > 3 * out[1e-6][0]
     lumping = 0.45 / 32**2
     assert abs(out[1e-8][1] + lumping) < 0.3 * lumping < abs(out[1e-6][1] + lumping)
+
+
+def test_fixed_steps_are_evened_out_to_the_end():
+    # 1 s at T/400 leaves a sliver of a last step, which the shooting could not take (bench, session 6)
+    hist = simulate(cantilever(1.0, T1 / 400, preload=[{"joint": "B", "Fy": 1e-3}]))
+    assert hist.completed, hist.message
+    steps = np.diff(hist.times)
+    assert hist.times[-1] == pytest.approx(1.0) and np.ptp(steps) < 1e-12 and steps[0] <= T1 / 400
