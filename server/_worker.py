@@ -18,6 +18,7 @@ from multiprocessing.connection import Connection
 from typing import Any
 
 from solver import SpecError, warm_up
+from solver.dynamics import warm_up_dynamics
 
 from . import _jobs
 
@@ -50,6 +51,7 @@ def main(conn: Connection) -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C is the server's to handle (it stops the workers)
     warm_up()
+    warm_up_dynamics()  # (a simulation's first request must not compile inside the server's deadline)
     try:
         conn.send(("ready", os.getpid()))
         while True:
