@@ -28,7 +28,7 @@ from fastapi import HTTPException, Request
 from fastapi.responses import JSONResponse
 from starlette.requests import HTTPConnection
 
-from solver import SpecError
+from solver import SpecError, kernels_compiled
 
 from . import _jobs
 from ._jobs import check_spec, solved
@@ -116,7 +116,11 @@ async def run_job(conn: HTTPConnection, name: str, *args: Any, heavy: bool, seco
                     yield event
             return
         except Busy:  # (raised before the job started: light work runs here instead)
-            pass
+            if not kernels_compiled():
+                # the workers are compiling the kernels (a fresh install): this process has none either, and
+                # compiling them here would stall every client for a minute
+                raise JobFailed(503, "the solver is compiling its kernels (the first run of this version takes "
+                                "about a minute); the editor works meanwhile: try again shortly") from None
     try:
         async for event in _in_threads(conn, getattr(_jobs, name)(*args, True)):
             yield event

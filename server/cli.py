@@ -15,12 +15,18 @@ cost the event loop about 1 ms per edit; the editor's results travel over a loca
 def serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from solver import warm_up
+    from solver import kernels_compiled, warm_up
 
     from ._app import create_app
     from ._viser import SceneView
 
-    warm_up()  # load the compiled kernels now, so the first request does not pay for them
+    if kernels_compiled():
+        warm_up()  # load the compiled kernels now, so the first request does not pay for them
+    else:
+        # a fresh install: the worker processes compile the kernels while the editor is already served (a
+        # solve asked for meanwhile gets a 503 that says so)
+        print("cmech: the solver's worker processes are compiling its kernels (the first run of this version: "
+              "about a minute); the editor is up meanwhile", flush=True)
     scene = None
     if not args.no_viser:
         scene = SceneView(host=args.host, port=args.viser_port or args.port + 1)

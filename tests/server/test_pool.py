@@ -229,3 +229,27 @@ def test_pool_deadline_crash_and_close():
         assert not any(alive(p) for p in pids)
 
     asyncio.run(scenario())
+
+
+def test_while_the_workers_compile_a_solve_gets_a_503_that_says_so(monkeypatch):
+    # a fresh install: the workers are still compiling the kernels, and this process has none either; a solve
+    # must not compile them here (a minute of stalled event loop) but say what is happening
+    from fastapi.testclient import TestClient
+
+    import server._common as common
+    from server._pool import Busy
+
+    class Starting:
+        available = True
+
+        async def run(self, *args, **kwargs):  # noqa: ANN002, ANN003 - the pool's signature
+            raise Busy()
+            yield  # (an async generator, as the pool's)
+
+    app = create_app(limits=Limits(processes=0))
+    monkeypatch.setattr(common, "kernels_compiled", lambda: False)
+    with TestClient(app) as client:
+        app.state.pool = Starting()
+        r = client.post("/api/solve", json=sixbar())
+    assert r.status_code == 503
+    assert "compiling" in r.json()["detail"][0]["message"]
