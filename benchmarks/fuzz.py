@@ -126,12 +126,15 @@ def base_specs() -> list[tuple[str, dict]]:
     Returns
     -------
     list of (str, dict)
-        Every JSON spec in ``examples/`` (file name; ``description`` and ``reference`` dropped, they do not
-        reach the solver) and the generated chains, frame and ladder.
+        Every static JSON spec in ``examples/`` (file name; ``description`` and ``reference`` dropped, they do
+        not reach the solver; the dynamic ones have their own fuzz, ``tests/dynamics/test_fuzz_dynamics.py``)
+        and the generated chains, frame and ladder.
     """
     bases = []
     for path in sorted(EXAMPLES.glob("*.json")):
         spec = json.loads(path.read_text())
+        if spec.get("analysis") == "dynamic":
+            continue
         spec.pop("description", None)
         spec.pop("reference", None)
         bases.append((path.name, spec))
