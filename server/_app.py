@@ -25,7 +25,6 @@ from solver._spec import _format_loc
 
 from ._common import SessionMiddleware
 from ._limits import Limits
-from ._openapi import install as install_openapi
 from ._pool import WorkerPool, default_size
 from ._viser import SceneView
 from .routers import examples, live, meta, simulate, solve, sweep
@@ -211,7 +210,6 @@ def create_app(*, limits: Limits | None = None, scene: SceneView | None = None,
 
     for r in (solve.router, sweep.router, simulate.router, live.router, examples.router, meta.router):
         app.include_router(r)
-    install_openapi(app)
 
     assets = Path(fastapi_offline.__file__).parent / "static"  # Swagger UI 5: renders OpenAPI 3.1 (4.x did not)
     app.mount("/docs-assets", StaticFiles(directory=assets), name="docs-assets")

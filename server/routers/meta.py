@@ -14,19 +14,14 @@ from solver import MATERIAL_NOTE, MATERIALS, METHODS, spec_json_schema
 
 from .._common import session_of
 from .._models import Material
-from .._openapi import with_link_rule
 
 router = APIRouter(prefix="/api", tags=["meta"])
 
 
 @router.get("/schema")
 async def schema() -> dict[str, Any]:
-    """JSON Schema of the mechanism spec."""
-    schema = spec_json_schema()
-    defs = schema.get("$defs", {})
-    if "Link" in defs:
-        defs["Link"] = with_link_rule(defs["Link"])
-    return schema
+    """JSON Schema of the mechanism spec (the spec's own rules included, such as a link's EI or section)."""
+    return spec_json_schema()
 
 
 NOTE_HEADER = "X-Cmech-Material-Note"
