@@ -68,7 +68,7 @@ def alive(pid: int) -> bool:
     try:
         with open(f"/proc/{pid}/stat") as f:
             return f.read().split(")")[-1].split()[0] != "X"
-    except FileNotFoundError:
+    except (FileNotFoundError, ProcessLookupError):  # (gone; reading /proc while it is reaped gives ESRCH)
         return False
 
 
