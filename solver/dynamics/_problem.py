@@ -199,15 +199,6 @@ class DynamicProblem:
         return flow_dynamic(self.par, np.ascontiguousarray(self.starts(z)), self.aux, self.pload, beta, self.wnode,
                             self.inert, self.nsteps, tab.A, tab.b, float(alpha), sens, record)
 
-    def end_quantities(self, z: np.ndarray, y1: np.ndarray) -> np.ndarray:
-        """``E`` (l, 10) of the GCM: start state, end state, ``n(0)`` of every link."""
-        E = np.zeros((self.nl, N_E))
-        idx = 6 * np.arange(self.nl)
-        E[:, 0:4] = z[idx[:, None] + np.arange(4)[None, :]]
-        E[:, 4:8] = y1[self.last, 0:4]
-        E[:, 8:10] = z[idx[:, None] + np.array([4, 5])[None, :]]
-        return E
-
     def joint_position(self, z: np.ndarray, y1: np.ndarray, jm: JointMass) -> np.ndarray:
         """Position (2,) of a point mass's joint."""
         if jm.end == 0:
@@ -298,9 +289,3 @@ class DynamicProblem:
         """``J^-1 G`` from :meth:`factor`'s result (None when not finite)."""
         dz = scipy.linalg.lu_solve(lu, G, check_finite=False) if isinstance(lu, tuple) else lu.solve(G)
         return dz if np.all(np.isfinite(dz)) else None
-
-    def solve_linear(self, J: np.ndarray | scipy.sparse.csc_matrix, G: np.ndarray) -> np.ndarray | None:
-        """``J^-1 G`` (None where ``J`` is singular)."""
-        lu = self.factor(J)
-        return None if lu is None else self.solve_factored(lu, G)
-

@@ -19,8 +19,9 @@ import math
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq, curve_fit
+from scipy.optimize import brentq
 
+from benchmarks.dynamics import fitted_frequencies  # (a least-squares fit of the history: no solver)
 from solver import SpecError, load_spec, solve
 from solver.dynamics import ENERGY_FIELDS, iter_simulation, simulate
 
@@ -48,21 +49,6 @@ def cantilever(end: float, step: float, *, preload: list | None = None, loads: l
     if gravity is not None:
         spec["gravity"] = gravity
     return spec
-
-
-def fitted_frequencies(t: np.ndarray, y: np.ndarray, guesses: list[float]) -> np.ndarray:
-    """Frequencies of ``y(t) = sum a_i cos(w_i t) + b_i sin(w_i t) + c`` fitted by least squares."""
-    def model(tt: np.ndarray, *p: float) -> np.ndarray:
-        out = np.full_like(tt, p[-1])
-        for i in range(len(guesses)):
-            a, b, w = p[3 * i: 3 * i + 3]
-            out += a * np.cos(w * tt) + b * np.sin(w * tt)
-        return out
-    p0: list[float] = []
-    for w in guesses:
-        p0 += [float(np.ptp(y)) / 2, 0.0, w]
-    p, _ = curve_fit(model, t, y, p0=p0 + [float(np.mean(y))], maxfev=50000)
-    return np.array([p[3 * i + 2] for i in range(len(guesses))])
 
 
 @pytest.fixture(scope="module")
