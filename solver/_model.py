@@ -706,7 +706,8 @@ def _choose_link_model(ln: LinkData, choice: str, inverse: bool) -> None:
         ln.reason = "auto: no EA or GA (EI only, or a section without an area): inextensible elastica"
 
 
-def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None) -> Model:
+def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None,
+                scales: tuple[float, float] | None = None) -> Model:
     """Build the GCM constraint tables of a spec.
 
     Parameters
@@ -714,6 +715,9 @@ def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None) 
     spec_in : Spec, dict, JSON text or path
     model_choice : str, optional
         Override of ``spec.solver.model``.
+    scales : (L_ref, EI_ref), optional
+        The reference length (m) and rigidity (N m^2) of the scaled unknowns, instead of the spec's own
+        (a family of specs with varied values then shares one scaled state: batches and sensitivities).
 
     Returns
     -------
@@ -726,7 +730,7 @@ def build_model(spec_in: Spec | dict | str, *, model_choice: str | None = None) 
     """
     spec = load_spec(spec_in)
     units = UnitSystem(LENGTH_UNITS[spec.units.length], FORCE_UNITS[spec.units.force])
-    L_ref, EI_ref = _scales(spec, units)
+    L_ref, EI_ref = _scales(spec, units) if scales is None else scales
     _check_reference_scales(spec, units, L_ref, EI_ref)
     F_ref, M_ref = EI_ref / L_ref**2, EI_ref / L_ref
     jidx = spec.joint_index()

@@ -258,6 +258,7 @@ def build_result(model: Model, prob: Problem, z: np.ndarray, converged: bool, me
          "warnings": list(model.warnings), "checks": []})
     if spec.checks:
         result.checks = _evaluate_checks(spec, result)
+    result._answer = (z, E)  # (the scaled state behind the numbers: batches read their columns from it)
     return result
 
 

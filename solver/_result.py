@@ -247,6 +247,7 @@ class Result(_Out):
     checks: list[CheckResult] = Field(default_factory=list)
     warnings: list[str] = Field(default_factory=list)
     _state: Any = PrivateAttr(default=None)
+    _answer: Any = PrivateAttr(default=None)  # (z (n,), E (l, 10)) scaled, of the reported answer
 
     def __eq__(self, other: object) -> bool:
         """Equal values (the private solver state for warm starts does not count)."""

@@ -1188,19 +1188,22 @@ def _banded_solve(J, R, perm, rows, kl, ku):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _banded_solve_storage(AB, R, perm, rows, kl, ku):  # pragma: no cover - compiled
-    """Solve ``J X = R`` (R (n, k)) by LU with partial pivoting of ``A = J[rows][:, perm]`` held in band
-    storage ``AB`` (n, 2 kl + ku + 1), ``A[i, j] = AB[i, j - i + kl]`` (lower bandwidth ``kl``, upper ``ku``;
-    pivoting widens the upper part to ``kl + ku``, for which the storage has room): O(n kl (kl + ku))
-    instead of O(n^3), O(n b) memory.  Raises ``ValueError`` on a zero pivot (a singular ``J``)."""
-    n = AB.shape[0]
-    k_rhs = R.shape[1]
-    A = AB.copy()
-    B = np.empty((n, k_rhs))
-    for i in range(n):
-        for q in range(k_rhs):
-            B[i, q] = R[rows[i], q]
+def band_factor(A, kl, ku):  # pragma: no cover - compiled
+    """LU with partial pivoting, in place, of the matrix in band storage ``A`` (n, 2 kl + ku + 1),
+    ``M[i, j] = A[i, j - i + kl]`` (lower bandwidth ``kl``, upper ``ku``; pivoting widens the upper part to
+    ``kl + ku``, for which the storage has room).  The multipliers replace the eliminated entries.
+
+    Returns
+    -------
+    piv : ndarray of int, shape (n,)
+        Row ``k`` was swapped with row ``piv[k]`` at step ``k``.
+    sign : int
+        Sign of ``det M`` (0: a zero pivot, the matrix is singular; the factorization stops there).
+    """
+    n = A.shape[0]
     wide = kl + ku
+    piv = np.arange(n)
+    sign = 1
     for k in range(n):
         imax = min(n - 1, k + kl)
         jmax = min(n - 1, k + wide)
@@ -1210,20 +1213,50 @@ def _banded_solve_storage(AB, R, perm, rows, kl, ku):  # pragma: no cover - comp
             if abs(A[i, k - i + kl]) > big:
                 p, big = i, abs(A[i, k - i + kl])
         if big == 0.0 or big != big:
-            raise ValueError("singular matrix")
+            return piv, 0
+        piv[k] = p
         if p != k:
+            sign = -sign
             for j in range(k, jmax + 1):
                 A[k, j - k + kl], A[p, j - p + kl] = A[p, j - p + kl], A[k, j - k + kl]
-            for q in range(k_rhs):
-                B[k, q], B[p, q] = B[p, q], B[k, q]
-        piv = A[k, kl]
+        pk = A[k, kl]
+        if pk < 0.0:
+            sign = -sign
+        offk = kl - k
         for i in range(k + 1, imax + 1):
-            f = A[i, k - i + kl] / piv
+            f = A[i, k - i + kl] / pk
+            A[i, k - i + kl] = f
             if f != 0.0:
                 off = kl - i  # column j of row i sits at j + off
-                offk = kl - k
                 for j in range(k + 1, jmax + 1):
                     A[i, j + off] -= f * A[k, j + offk]
+    return piv, sign
+
+
+@njit(cache=True, nogil=True)
+def _banded_solve_storage(AB, R, perm, rows, kl, ku):  # pragma: no cover - compiled
+    """Solve ``J X = R`` (R (n, k)) by LU with partial pivoting (:func:`band_factor`) of ``A = J[rows][:, perm]``
+    held in band storage ``AB`` (n, 2 kl + ku + 1): O(n kl (kl + ku)) instead of O(n^3), O(n b) memory.
+    Raises ``ValueError`` on a zero pivot (a singular ``J``)."""
+    n = AB.shape[0]
+    k_rhs = R.shape[1]
+    A = AB.copy()
+    piv, sign = band_factor(A, kl, ku)
+    if sign == 0:
+        raise ValueError("singular matrix")
+    B = np.empty((n, k_rhs))
+    for i in range(n):
+        for q in range(k_rhs):
+            B[i, q] = R[rows[i], q]
+    wide = kl + ku
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            for q in range(k_rhs):
+                B[k, q], B[p, q] = B[p, q], B[k, q]
+        for i in range(k + 1, min(n - 1, k + kl) + 1):
+            f = A[i, k - i + kl]
+            if f != 0.0:
                 for q in range(k_rhs):
                     B[i, q] -= f * B[k, q]
     X = np.empty((n, k_rhs))

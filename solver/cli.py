@@ -32,7 +32,68 @@ def _report_spec_error(path: str, exc: SpecError) -> None:
         print(f"  {field or '(spec)'}: {msg}", file=sys.stderr)
 
 
+def _cmd_solve_cases(args: argparse.Namespace) -> int:
+    """One spec, many cases (``--cases``): the batch path, results as a table."""
+    from .batch import batch_compiled, solve_batch, warm_up_batch
+
+    if not batch_compiled():
+        if not args.quiet:
+            print("cmech: compiling the batch loop (first run of this version, about 15 s)", file=sys.stderr,
+                  flush=True)
+        warm_up_batch()
+    if len(args.specs) != 1:
+        print("cmech solve --cases takes one spec (the cases vary its values)", file=sys.stderr)
+        return EXIT_INVALID
+    path = args.specs[0]
+    out = args.output or ""
+    if out and Path(out).suffix.lower() not in (".csv", ".parquet"):
+        print(f"{out}: results are written as .csv or .parquet", file=sys.stderr)
+        return EXIT_INVALID
+    bar = tqdm(total=None, disable=args.quiet, unit="case", file=sys.stderr)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        if args.scheduler:
+            from .distributed import run_cases
+
+            res = run_cases(path, args.cases, scheduler=None if args.scheduler == "local" else args.scheduler,
+                            workers=args.workers or 2, output=out or None, progress=progress)
+        else:
+            res = solve_batch(path, args.cases, workers=args.workers, progress=progress)
+    except SpecError as exc:
+        bar.close()
+        _report_spec_error(path, exc)
+        return EXIT_INVALID
+    bar.close()
+    if out and not args.scheduler:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        res.write(out)
+    elif not out:
+        import io
+
+        buf = io.StringIO()
+        res.to_csv(buf)
+        sys.stdout.write(buf.getvalue())
+    if not args.quiet:
+        print(f"{path}: {res.summary()}", file=sys.stderr)
+        for note in res.notes:
+            print(f"  {note}", file=sys.stderr)
+    failed = [int(i) for i in res["case"][~res["converged"]]]
+    unstable = int((res["stable"] == 0).sum())
+    if unstable:
+        print(f"{unstable} cases are UNSTABLE equilibria (column 'stable')", file=sys.stderr)
+    if failed:
+        print(f"{len(failed)} cases failed, first case {failed[0]}: {res.messages[failed[0]]}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
 def _cmd_solve(args: argparse.Namespace) -> int:
+    if args.cases:
+        return _cmd_solve_cases(args)
     code = EXIT_OK
     results = []
     many = len(args.specs) > 1
@@ -202,7 +263,14 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("solve", help="solve one or more JSON specs")
     s.add_argument("specs", nargs="+")
-    s.add_argument("-o", "--output", help="result JSON file (a directory when several specs are given)")
+    s.add_argument("-o", "--output", help="result JSON file (a directory when several specs are given); with "
+                   "--cases a .csv or .parquet table (default: CSV on stdout)")
+    s.add_argument("--cases", default=None, help="a .csv or .parquet table of cases: a column per spec path "
+                   "(loads[0].Fy, links[L1].EI, joints[J2].x, links[0].shape.sine[1]), a row per case")
+    s.add_argument("--workers", type=int, default=None, help="with --cases: threads (default: the cores), or Dask "
+                   "workers of the local cluster with --scheduler local")
+    s.add_argument("--scheduler", default=None, help="with --cases: run on Dask distributed: 'local' (a local "
+                   "cluster) or a scheduler address tcp://HOST:8786")
     s.add_argument("-q", "--quiet", action="store_true")
     s.set_defaults(fn=_cmd_solve)
     w = sub.add_parser("sweep", help="step one load and write a force-displacement table")
@@ -242,12 +310,14 @@ def _parser() -> argparse.ArgumentParser:
     sv.set_defaults(fn=_cmd_serve)
     b = sub.add_parser("bench", help="speed benchmarks against scipy's solve_bvp")
     b.add_argument("suite", nargs="?", default="core",
-                   choices=["core", "server", "study", "scaling", "fuzz", "dynamics"],
+                   choices=["core", "server", "study", "scaling", "fuzz", "dynamics", "batch"],
                    help="core: solver against solve_bvp; server: live drag round trip and page load; "
                         "study: speed-accuracy charts and stability map into docs/ (--repeats < 10: quick); "
                         "scaling: time against links, cmech and OpenSees at 1e-6, into docs/scaling.md "
                         "(--repeats < 10: quick, up to ~50 links, no docs); dynamics: period and tip error against "
-                        "wall time, cmech against OpenSees transient, into docs/dynamics.md")
+                        "wall time, cmech against OpenSees transient, into docs/dynamics.md; batch: solve_batch per "
+                        "case "
+                        "against a loop of solve() and OpenSees at 1e-6 (cantilever k = 1, six-bar)")
     b.add_argument("--repeats", type=int, default=30)
     b.add_argument("-o", "--output", default=None, help="write the figures as JSON here")
     b.set_defaults(fn=_cmd_bench)
