@@ -9,9 +9,9 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[dev,bench,peers]' || { \
+	$(PY) -m pip install -q -e '.[dev,bench,peers,distributed]' || { \
 	  echo "optional extra 'peers' (openseespy) did not install: OpenSees benchmarks will be skipped"; \
-	  $(PY) -m pip install -q -e '.[dev,bench]'; }
+	  $(PY) -m pip install -q -e '.[dev,bench,distributed]'; }
 	touch $(STAMP)
 
 venv: $(STAMP)

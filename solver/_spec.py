@@ -21,6 +21,7 @@ from pydantic import ConfigDict, Field, ValidationError, field_validator, model_
 from ._base import SpecModel
 from ._expr import ExprError, parse_formula
 from ._materials import MATERIALS, material_values
+from ._spec_design import Design
 from ._spec_dynamic import TIME_FIELDS, Damping, Newmark, TimeFunction, TimeGrid, TimeTable, time_function
 from ._units import FORCE_UNITS, LENGTH_UNITS
 
@@ -543,6 +544,7 @@ class Spec(_Base):
     gravity: tuple[float, float] | None = None  # m/s^2 (SI whatever the spec's units): self-weight of links with rho
     solver: SolverOptions = Field(default_factory=SolverOptions)
     dynamics: Dynamics | None = None  # time stepping of "analysis": "dynamic"
+    design: Design | None = None      # a design optimization (cmech optimize): variables, objective, constraints
     checks: dict[str, Bound] = Field(default_factory=dict)
     reference: dict[str, Any] | None = None
 
@@ -611,6 +613,8 @@ def _check_dynamics(spec: Spec) -> list[tuple[str, str]]:
     if dynamic and spec.dynamics is None:
         problems.append(("dynamics", 'a dynamic analysis needs "dynamics": {"time": {"end": ..., "step": ...}} '
                          "(seconds)"))
+    if dynamic and spec.design is not None:
+        problems.append(("design", "a design optimization runs on static analyses; delete \"design\" or the dynamics"))
     if not dynamic and spec.dynamics is not None:
         problems.append(("dynamics", 'time stepping is for "analysis": "dynamic"; set it, or delete "dynamics"'))
     end = spec.dynamics.time.end if spec.dynamics is not None else 1.0

@@ -1,4 +1,5 @@
-"""``cmech`` command line: solve, sweep, simulate, tables, schema, bench, serve.
+"""``cmech`` command line: solve (one spec, many specs, or a batch of cases), sweep, simulate, optimize, tables,
+schema, bench, serve.
 
 Exit codes: 0 success; 1 a solve failed to converge or a check was violated;
 2 invalid input (the message names the field).
@@ -212,6 +213,31 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    """A spec's design block through the optimizer, a line per iteration; the report (and the optimized spec)
+    to files."""
+    from .design import Iteration, optimize
+
+    def progress(it: Iteration) -> None:
+        if not args.quiet:
+            xs = ", ".join(f"{v:.6g}" for v in it.x)
+            print(f"  iteration {it.iteration:3d}: objective {it.objective:.10g}, violation {it.violation:.1e}, "
+                  f"x = [{xs}] ({it.solves} solves, {it.time:.2f} s)", file=sys.stderr, flush=True)
+
+    try:
+        res = optimize(args.spec, progress=progress)
+    except SpecError as exc:
+        _report_spec_error(args.spec, exc)
+        return EXIT_INVALID
+    print(res.summary())
+    if args.output:
+        Path(args.output).write_text(json.dumps(res.to_dict(results=args.results), indent=1))
+    if args.write_spec:
+        spec = dict(res.spec)
+        Path(args.write_spec).write_text(json.dumps(spec, indent=1))
+    return EXIT_OK if res.converged else EXIT_FAILED
+
+
 def _cmd_tables(args: argparse.Namespace) -> int:
     try:
         model = build_model(args.spec)
@@ -292,6 +318,13 @@ def _parser() -> argparse.ArgumentParser:
                    ".ndjson (a frame per line, then the status) or .json")
     d.add_argument("-q", "--quiet", action="store_true")
     d.set_defaults(fn=_cmd_simulate)
+    o = sub.add_parser("optimize", help="optimize the spec's design block (variables, objective, constraints)")
+    o.add_argument("spec")
+    o.add_argument("-o", "--output", help="the report as JSON (variables, objective, constraints, iterations)")
+    o.add_argument("--results", action="store_true", help="with -o: add the start's and the optimum's full results")
+    o.add_argument("--write-spec", default=None, help="write the spec with the optimum's values here")
+    o.add_argument("-q", "--quiet", action="store_true")
+    o.set_defaults(fn=_cmd_optimize)
     t = sub.add_parser("tables", help="print the GCM constraint table")
     t.add_argument("spec")
     t.add_argument("--json", action="store_true")
@@ -340,7 +373,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-_SOLVING = ("solve", "sweep", "simulate")  # commands that run the compiled kernels
+_SOLVING = ("solve", "sweep", "simulate", "optimize")  # commands that run the compiled kernels
 
 
 def compile_kernels(quiet: bool = False) -> None:

@@ -26,7 +26,7 @@ import numpy as np
 
 from .._spec import Spec, SpecError
 
-__all__ = ["Cases", "CasePath", "read_cases", "spec_data", "MAX_CASES"]
+__all__ = ["Cases", "CasePath", "read_cases", "resolve_path", "spec_data", "MAX_CASES"]
 
 MAX_CASES = 10_000_000       # cases in one batch (its columns stay within a few GB)
 LOAD_FIELDS = ("Fx", "Fy", "M", "dx", "dy", "rotation")
@@ -79,8 +79,9 @@ class CasePath:
         node[self.keys[-1]] = value
 
 
-def _resolve(data: dict, text: str) -> CasePath:
-    where = f"cases[{text!r}]"
+def resolve_path(data: dict, text: str, where: str | None = None) -> CasePath:
+    """The number of the spec data at path ``text`` (errors at ``where``, default ``cases['<path>']``)."""
+    where = f"cases[{text!r}]" if where is None else where
     if not isinstance(text, str) or not text or len(text) > 200:
         raise SpecError([(where, "a case path is text such as 'loads[0].Fy', 'links[L1].EI' or 'joints[J2].x'")])
     keys: list[str | int] = []
@@ -198,7 +199,7 @@ def read_cases(data: dict, cases: Any) -> Cases:
     cols.pop("case", None)  # (a results table read back: its case numbers are not values)
     if not cols:
         raise SpecError([("cases", "no case columns: give at least one path, e.g. {'loads[0].Fy': [1, 2, 3]}")])
-    paths = [_resolve(data, str(k)) for k in cols]
+    paths = [resolve_path(data, str(k)) for k in cols]
     seen: dict[tuple, str] = {}
     for p in paths:
         if p.keys in seen:
