@@ -5,7 +5,8 @@ COPY solver ./solver
 COPY server ./server
 COPY web ./web
 COPY examples ./examples
-RUN pip install --no-cache-dir .
+# the distributed extra: the image also runs Dask workers (docker run cmech dask worker tcp://HOST:8786)
+RUN pip install --no-cache-dir ".[distributed]"
 # compile the numba kernels into the image (site-packages/solver/__pycache__), so that a container's first solve
 # only loads them; a small solve checks the installed editor, examples and solver together (run from / so that
 # the installed package is the one imported, not the source copy in /app)

@@ -64,6 +64,9 @@ class SpecError(ValueError):
         self.problems = problems
         super().__init__("; ".join(f"{path}: {msg}" if path else msg for path, msg in problems))
 
+    def __reduce__(self) -> tuple:
+        return (SpecError, (self.problems,))  # (pickles with its problems: it crosses process boundaries)
+
     def to_list(self) -> list[dict[str, str]]:
         """Problems as ``[{"field": ..., "message": ...}]`` for JSON APIs."""
         return [{"field": p, "message": m} for p, m in self.problems]

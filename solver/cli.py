@@ -1,5 +1,5 @@
-"""``cmech`` command line: solve (one spec, many specs, or a batch of cases), sweep, simulate, optimize, tables,
-schema, bench, serve.
+"""``cmech`` command line: solve (one spec, many specs, or a batch of cases), batch (specs on Dask), sweep,
+simulate, optimize, tables, schema, bench, serve.
 
 Exit codes: 0 success; 1 a solve failed to converge or a check was violated;
 2 invalid input (the message names the field).
@@ -68,10 +68,14 @@ def _cmd_solve_cases(args: argparse.Namespace) -> int:
         bar.close()
         _report_spec_error(path, exc)
         return EXIT_INVALID
+    except (ImportError, OSError, ValueError, RuntimeError) as exc:  # (Dask missing, no scheduler, a lost chunk)
+        bar.close()
+        print(f"{path}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_INVALID
     bar.close()
     if out and not args.scheduler:
         Path(out).parent.mkdir(parents=True, exist_ok=True)
-        res.write(out)
+        res.write(out)  # (run_cases wrote its file as the chunks finished)
     elif not out:
         import io
 
@@ -90,6 +94,41 @@ def _cmd_solve_cases(args: argparse.Namespace) -> int:
         print(f"{len(failed)} cases failed, first case {failed[0]}: {res.messages[failed[0]]}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    """Many spec files on Dask (a local cluster unless --scheduler): a row per spec, written as they finish."""
+    from .distributed import run_specs
+
+    out = args.output
+    bar = tqdm(total=len(args.specs), disable=args.quiet, unit="spec", file=sys.stderr)
+
+    def progress(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    try:
+        rows = run_specs(args.specs, scheduler=args.scheduler, workers=args.workers, output=out, progress=progress)
+    except (ImportError, OSError, ValueError, RuntimeError) as exc:
+        bar.close()
+        print(f"cmech batch: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    bar.close()
+    code = EXIT_OK
+    for row in rows:
+        status = row.get("status")
+        if status == "error":
+            print(f"{row['spec']}: invalid spec: {row.get('message')}", file=sys.stderr)
+            code = max(code, EXIT_INVALID)
+        elif status != "converged":
+            print(f"{row['spec']}: FAILED: {row.get('message')}", file=sys.stderr)
+            code = max(code, EXIT_FAILED)
+    if not args.quiet:
+        ok = sum(1 for r in rows if r.get("status") == "converged")
+        print(f"{len(rows)} specs: {ok} converged" + (f"; results in {out}" if out else ""), file=sys.stderr)
+    if not out:
+        for row in rows:
+            print(json.dumps({k: v for k, v in row.items() if not k.startswith("joint.")}))
+    return code
 
 
 def _cmd_solve(args: argparse.Namespace) -> int:
@@ -299,6 +338,15 @@ def _parser() -> argparse.ArgumentParser:
                    "cluster) or a scheduler address tcp://HOST:8786")
     s.add_argument("-q", "--quiet", action="store_true")
     s.set_defaults(fn=_cmd_solve)
+    bt = sub.add_parser("batch", help="solve many spec files on Dask distributed (a local cluster by default)")
+    bt.add_argument("specs", nargs="+")
+    bt.add_argument("-o", "--output", help="a row per spec: .csv, .parquet or .ndjson (default: JSON lines on "
+                    "stdout)")
+    bt.add_argument("--scheduler", default=None, help="a Dask scheduler address tcp://HOST:8786 (default: a local "
+                    "cluster)")
+    bt.add_argument("--workers", type=int, default=2, help="worker processes of the local cluster")
+    bt.add_argument("-q", "--quiet", action="store_true")
+    bt.set_defaults(fn=_cmd_batch)
     w = sub.add_parser("sweep", help="step one load and write a force-displacement table")
     w.add_argument("spec")
     w.add_argument("--load", type=int, default=None, help="index of the load in spec.loads (default: first)")
@@ -343,14 +391,14 @@ def _parser() -> argparse.ArgumentParser:
     sv.set_defaults(fn=_cmd_serve)
     b = sub.add_parser("bench", help="speed benchmarks against scipy's solve_bvp")
     b.add_argument("suite", nargs="?", default="core",
-                   choices=["core", "server", "study", "scaling", "fuzz", "dynamics", "batch"],
+                   choices=["core", "server", "study", "scaling", "fuzz", "dynamics", "batch", "distributed"],
                    help="core: solver against solve_bvp; server: live drag round trip and page load; "
                         "study: speed-accuracy charts and stability map into docs/ (--repeats < 10: quick); "
                         "scaling: time against links, cmech and OpenSees at 1e-6, into docs/scaling.md "
                         "(--repeats < 10: quick, up to ~50 links, no docs); dynamics: period and tip error against "
                         "wall time, cmech against OpenSees transient, into docs/dynamics.md; batch: solve_batch per "
-                        "case "
-                        "against a loop of solve() and OpenSees at 1e-6 (cantilever k = 1, six-bar)")
+                        "case against a loop of solve() and OpenSees at 1e-6 (cantilever k = 1, six-bar); "
+                        "distributed: Dask speedup from 1 to 2 workers")
     b.add_argument("--repeats", type=int, default=30)
     b.add_argument("-o", "--output", default=None, help="write the figures as JSON here")
     b.set_defaults(fn=_cmd_bench)
@@ -373,7 +421,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-_SOLVING = ("solve", "sweep", "simulate", "optimize")  # commands that run the compiled kernels
+_SOLVING = ("solve", "sweep", "simulate", "optimize", "batch")  # commands that run the compiled kernels
 
 
 def compile_kernels(quiet: bool = False) -> None:

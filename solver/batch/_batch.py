@@ -48,7 +48,7 @@ from ._cases import Cases, read_cases, spec_data
 from ._kernel import DONE, solve_cases
 from ._result import BatchResult, answer_columns
 
-__all__ = ["solve_batch", "CHUNK_SECONDS", "warm_up_batch", "batch_compiled"]
+__all__ = ["solve_batch", "CHUNK_SECONDS", "warm_up_batch", "batch_compiled", "load_matrix", "reference_case"]
 
 CHUNK_SECONDS = 0.05   # a compiled call covers about this much work (progress and threads between calls)
 MIN_CHUNK, MAX_CHUNK = 8, 4096
@@ -77,6 +77,11 @@ class _Solved:
         self.assessed = 0  # stability assessments made (the others carried along an unchanged Jacobian sign)
 
 
+def reference_case(W: np.ndarray) -> int:
+    """The case whose grid serves a load batch: the first of the largest scaled loads of ``W`` (nc, nslot)."""
+    return int(np.argmax(np.max(np.abs(W), axis=1))) if W.shape[1] else 0
+
+
 def _head(model: Model) -> int:
     return 6 * len(model.links) + len(model.extras)
 
@@ -88,7 +93,7 @@ def _with_segments(model: Model, segments: int) -> Model:
                        scales=(model.L_ref, model.EI_ref))
 
 
-def _load_matrix(model: Model, cases: Cases) -> np.ndarray:
+def load_matrix(model: Model, cases: Cases) -> np.ndarray:
     """Scaled load values (nc, nslot): the model's, with the cases' load paths set."""
     W = np.tile(model.load_values, (len(cases), 1))
     for k, p in enumerate(cases.paths):
@@ -148,9 +153,9 @@ def _single(model: Model, w: np.ndarray, out: _Solved, c: int) -> np.ndarray | N
 
 def _loads_batch(model: Model, cases: Cases, tol: float, workers: int, predict: bool, stability: str,
                  progress: Progress | None, notes: list[str]) -> tuple[_Solved, Model]:
-    W = _load_matrix(model, cases)
+    W = load_matrix(model, cases)
     nc = len(cases)
-    ref = int(np.argmax(np.max(np.abs(W), axis=1))) if W.shape[1] else 0
+    ref = reference_case(W)
     first = _solve_model(model, loads=W[ref])
     if first._state is not None and model.spec.solver.segments is None and max(first._state.disc.segments) > 1:
         # every solve of the batch (the loop, each thread's first case, the single solves) on one layout of
@@ -264,7 +269,7 @@ def _each_single(model: Model, W: np.ndarray, out: _Solved, workers: int, progre
     return out
 
 
-def _structural_batch(data: dict, base: Model, cases: Cases, tol: float, predict: bool, stability: str,
+def _structural_batch(data: dict, base: Model, cases: Cases, tol: float, stability: str,
                       progress: Progress | None, notes: list[str]) -> tuple[_Solved, list[Model | None]]:
     """Cases that change the structure's numbers: a model per case (the base model's scales), the loop on
     one case each from the previous case's state."""
@@ -309,7 +314,6 @@ def _structural_batch(data: dict, base: Model, cases: Cases, tol: float, predict
                 z_prev = zs
         if progress is not None:
             progress(c + 1, nc)
-    _ = predict  # (no tangent across structures: the Jacobian's parameter derivative is not formed here)
     return out, models
 
 
@@ -328,7 +332,8 @@ def solve_batch(spec: Spec | dict | str, cases: Any, *, workers: int | None = No
     workers : int, optional
         Threads over the cases (load cases only; default: the machine's cores).
     predict : bool
-        Start each case from the previous case's tangent (one linear solve) rather than its state.
+        Start each load case from the previous case's tangent (one linear solve) rather than its state
+        (cases that change the structure start from the previous state).
     stability : {"track", "full", False}, optional
         Whether the equilibria's stability is reported (default: "track" when the spec's
         ``solver.stability`` is on).  "full" assesses every case (the reduced Hessian: about a
@@ -377,7 +382,7 @@ def solve_batch(spec: Spec | dict | str, cases: Any, *, workers: int | None = No
             models = [used] * len(cs)
             base = used
         else:
-            out, models = _structural_batch(data, base, cs, tol, predict, stab, progress, notes)
+            out, models = _structural_batch(data, base, cs, tol, stab, progress, notes)
     return _assemble(base, models, cs, out, time.perf_counter() - t0, notes)
 
 

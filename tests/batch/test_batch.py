@@ -278,3 +278,45 @@ def eval_path(spec: dict, path: str) -> float:
         for i in idx:
             node = node[int(i)]  # type: ignore[index]
     return float(node)  # type: ignore[arg-type]
+
+
+class _Frame:
+    """A stand-in for a pandas DataFrame (pandas is not a dependency): columns and to_dict("list")."""
+
+    def __init__(self, data: dict[str, list[float]]) -> None:
+        self._data = data
+        self.columns = list(data)
+
+    def to_dict(self, orient: str) -> dict[str, list[float]]:
+        assert orient == "list"
+        return self._data
+
+
+def test_cases_from_a_dataframe() -> None:
+    r = solve_batch(cantilever(tol=1e-8), _Frame({"loads[0].Fy": [0.5, 1.0], "links[0].EI": [1.0, 2.0]}))
+    assert r["converged"].all() and r["links[0].EI"].tolist() == [1.0, 2.0]
+    x, y, _ = cantilever_tip(1.0, math.pi / 2, EI=2.0)
+    assert abs(r["joint.J2.y"][1] - y) < 1e-8
+
+
+def test_cli_solve_with_cases(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from solver.cli import main
+
+    cases = tmp_path / "cases.csv"
+    cases.write_text("loads[0].Fy\n-1\n0\n1\n")
+    out = tmp_path / "out.csv"
+    assert main(["solve", str(EXAMPLES / "ch5_ex2_sixbar.json"), "--cases", str(cases), "-o", str(out)]) == 0
+    rows = out.read_text().splitlines()
+    assert len(rows) == 4 and rows[0].startswith("case,status")
+    assert "3 cases: 3 converged" in capsys.readouterr().err
+    assert main(["solve", str(EXAMPLES / "ch5_ex2_sixbar.json"), "--cases", str(cases), "-o",
+                 str(tmp_path / "out.txt")]) == 2
+    (tmp_path / "bad.csv").write_text("loads[0].Fq\n1\n")
+    assert main(["solve", str(EXAMPLES / "ch5_ex2_sixbar.json"), "--cases", str(tmp_path / "bad.csv"), "-q"]) == 2
+    assert "cases['loads[0].Fq']" in capsys.readouterr().err
+    (tmp_path / "far.csv").write_text("loads[0].Fy\n1\n2e3\n")
+    stiff = tmp_path / "stiff.json"
+    stiff.write_text(json.dumps(cantilever(tol=1e-8, max_iterations=3, continuation=False)))
+    assert main(["solve", str(stiff), "--cases", str(tmp_path / "far.csv"), "-q", "-o",
+                 str(tmp_path / "far.parquet")]) == 1
+    assert "1 cases failed, first case 1" in capsys.readouterr().err
