@@ -27,7 +27,7 @@ from ._common import SessionMiddleware
 from ._limits import Limits
 from ._pool import WorkerPool, default_size
 from ._viser import SceneView
-from .routers import examples, live, meta, simulate, solve, sweep
+from .routers import examples, live, meta, optimize, simulate, solve, sweep
 
 log = logging.getLogger("cmech.server")
 
@@ -208,7 +208,8 @@ def create_app(*, limits: Limits | None = None, scene: SceneView | None = None,
             detail = [{"field": "", "message": str(detail)}]
         return JSONResponse(status_code=exc.status_code, content={"detail": detail}, headers=exc.headers)
 
-    for r in (solve.router, sweep.router, simulate.router, live.router, examples.router, meta.router):
+    for r in (solve.router, sweep.router, simulate.router, optimize.router, live.router, examples.router,
+              meta.router):
         app.include_router(r)
 
     assets = Path(fastapi_offline.__file__).parent / "static"  # Swagger UI 5: renders OpenAPI 3.1 (4.x did not)

@@ -37,7 +37,7 @@ from ._pool import Busy, JobFailed
 from ._viser import SESSION_PATTERN
 
 __all__ = ["SESSION_COOKIE", "SessionMiddleware", "check_spec", "error_response", "failure_response", "not_found",
-           "off_loop", "run_job", "session_of", "solve_for", "solved", "with_result"]
+           "off_loop", "run_job", "first_event", "session_of", "solve_for", "solved", "with_result"]
 
 T = TypeVar("T")
 SESSION_COOKIE = "cmech_session"
@@ -51,6 +51,22 @@ def error_response(exc: SpecError, status: int = 422) -> JSONResponse:
 def failure_response(exc: JobFailed) -> JSONResponse:
     """The answer to work that ended without its result (a crash, an overrun, no free worker)."""
     return JSONResponse(status_code=exc.status, content={"detail": [{"field": "", "message": exc.message}]})
+
+
+async def first_event(events: AsyncGenerator[_jobs.Event, None], what: str) -> _jobs.Event | JSONResponse:
+    """The first event of a streamed job (its "start": invalid input has raised by then), or the error
+    response to send instead (the job closed): a 422 naming the field, the job's failure, or a job that
+    ended without one (``what`` names it in the message)."""
+    try:
+        return await anext(events)
+    except SpecError as exc:
+        await events.aclose()
+        return error_response(exc)
+    except JobFailed as exc:
+        await events.aclose()
+        return failure_response(exc)
+    except StopAsyncIteration:  # (a job ends with its result: not reached)
+        return failure_response(JobFailed(500, f"the {what} ended without an answer"))
 
 
 def with_result(head: dict[str, Any], result_json: str) -> str:

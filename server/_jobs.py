@@ -18,12 +18,20 @@ runs, so the limits hold in a worker process as in a thread; invalid input raise
     is what the 3D view needs to set up its time slider, see :func:`simulation_info`), ``line`` the frame's
     NDJSON line (bytes, ``Frame.to_dict()``), ``t`` its time, ``steps`` the time steps done, ``pose`` what the
     3D view draws (see :func:`pose`; None unless asked for), ``data`` the last line's object.
+``("start", info)``, then ``("iteration", line, n)`` per optimizer iteration, then ``("result", line, optimum,
+loads)``
+    :func:`optimize`: ``start`` once the first iteration is done (or the run ended without one; invalid input,
+    a start that does not solve, has raised before it; ``info`` is ``{"time_limit", "capped"}``), ``line`` the
+    NDJSON line (bytes), ``optimum`` the optimum's :class:`~solver.Result` JSON text for the 3D view (None
+    unless asked for) and ``loads`` its loads.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import queue
+import threading
 import time
 from collections.abc import Iterator
 from typing import Any
@@ -45,16 +53,19 @@ from solver import (
 )
 from solver import solve as solve_spec
 from solver._units import LENGTH_UNITS
+from solver.batch import resolve_path, spec_data
+from solver.design import DesignResult, Iteration
+from solver.design import optimize as optimize_design
 from solver.dynamics import Frame, History, iter_simulation
 
 from ._limits import Limits
 from ._models import SweepRequest
 
-__all__ = ["JOBS", "Event", "check_simulation", "check_spec", "frame_line", "pose", "simulate", "simulation_info",
-           "solve", "solved", "sweep", "tables"]
+__all__ = ["JOBS", "Event", "check_design", "check_simulation", "check_spec", "frame_line", "optimize", "pose",
+           "simulate", "simulation_info", "solve", "solved", "sweep", "tables"]
 
 Event = tuple[Any, ...]
-JOBS = frozenset({"solve", "tables", "sweep", "simulate"})
+JOBS = frozenset({"solve", "tables", "sweep", "simulate", "optimize"})
 """Names of the job generators a worker process may run."""
 
 
@@ -316,3 +327,115 @@ def simulate(spec: Spec | dict[str, Any], limits: Limits, timing: bool = False, 
                                   "(run longer ones with cmech simulate)")
     yield ("summary", {"status": history.status, "message": message,
                        "time": history.time or time.perf_counter() - started, "steps": history.steps})
+
+
+# -- design optimizations ----------------------------------------------------------------------------------------
+class _Cancelled(Exception):
+    """Raised in the optimizer's progress callback once nobody reads the run any more (ends it)."""
+
+
+def check_design(spec: Spec | dict[str, Any], limits: Limits) -> tuple[Spec, float, bool]:
+    """Validate a spec with a design block and apply the server's limits (sizes, each solve's time limit, and
+    the whole run's: ``design.time_limit`` at most ``limits.sweep_seconds``, which ``null`` gets).
+
+    Returns
+    -------
+    spec : Spec
+        The checked spec, with the server's time limits.
+    seconds : float
+        The run's time limit (s).
+    capped : bool
+        Whether the server's time limit replaced the design's own (null or longer).
+
+    Raises
+    ------
+    SpecError
+    """
+    checked = _static(check_spec(spec, limits))
+    if checked.design is None:
+        raise SpecError([("design", 'POST /api/optimize needs a "design" block: {"variables": [{"path", "min", '
+                          '"max"}], "objective": {"quantity", "sense"}, "constraints": [...]}')])
+    wanted = checked.design.time_limit
+    budget = limits.sweep_seconds
+    capped = wanted is None or wanted > budget
+    if capped:
+        design = checked.design.model_copy(update={"time_limit": budget})
+        checked = checked.model_copy(update={"design": design})
+    return checked, budget if capped else float(wanted or budget), capped
+
+
+def _optimized_spec(spec: Spec | dict[str, Any], result: DesignResult) -> dict[str, Any]:
+    """The client's own spec with the optimum's values set (not the checked copy, which carries the server's
+    time limits)."""
+    data = spec_data(spec)
+    for k, var in enumerate(result.variables):
+        resolve_path(data, var["path"], f"design.variables[{k}].path").set(data, float(var["value"]))
+    return data
+
+
+def _result_line(spec: Spec | dict[str, Any], result: DesignResult, seconds: float, capped: bool) -> bytes:
+    data = result.to_dict(results=True)
+    data["spec"] = _optimized_spec(spec, result)
+    timed_out = "time limit" in result.message or any("time limit" in str(s.get("message", "")) for s in result.starts)
+    if capped and timed_out:
+        data["message"] = (f"{result.message} (this server runs an optimization for at most {seconds:g} s; run "
+                           "longer ones with cmech optimize)")
+    return _json_line({"type": "result", **data})
+
+
+def optimize(spec: Spec | dict[str, Any], limits: Limits, draw: bool = False, keep: bool = False) -> Iterator[Event]:
+    """A design optimization (:func:`solver.design.optimize`), iteration by iteration as the optimizer makes
+    them, then its result (see the module's notes).
+
+    The optimizer runs in a thread of this process and hands each iteration over a queue; when the generator is
+    closed (nobody reads it), the run stops at its next iteration. Bad input, and a start that does not solve,
+    raise :class:`~solver.SpecError` before the ``start`` event.
+
+    Parameters
+    ----------
+    spec : Spec or dict
+        A static spec with a ``design`` block.
+    limits : Limits
+    draw : bool
+        Send the optimum's result JSON text too (for the 3D view).
+    keep : bool
+        (Unused: what a process sends is what a thread keeps.)
+    """
+    checked, seconds, capped = check_design(spec, limits)
+    handover: queue.Queue[tuple[str, Any]] = queue.Queue()
+    stop = threading.Event()
+
+    def progress(it: Iteration) -> None:
+        if stop.is_set():
+            raise _Cancelled()
+        handover.put(("iteration", it))
+
+    def run() -> None:
+        try:
+            handover.put(("done", optimize_design(checked, progress=progress)))
+        except BaseException as exc:  # noqa: BLE001 - handed to the generator, which raises it where it runs
+            handover.put(("raised", exc))
+
+    worker = threading.Thread(target=run, name="cmech-optimize", daemon=True)
+    worker.start()
+    started = False
+    try:
+        while True:
+            kind, item = handover.get()
+            if kind == "raised":
+                if isinstance(item, _Cancelled):  # (not reached: the generator stops reading first)
+                    return
+                raise item
+            if not started:
+                started = True
+                yield ("start", {"time_limit": seconds, "capped": capped})
+            if kind == "iteration":
+                yield ("iteration", _json_line({"type": "iteration", **item.to_dict()}), int(item.iteration))
+                continue
+            result: DesignResult = item
+            optimum = result.optimum.model_dump_json() if draw and result.optimum is not None else None
+            loads = [ld.model_dump() for ld in load_spec(result.spec).loads] if draw else []
+            yield ("result", _result_line(spec, result, seconds, capped), optimum, loads)
+            return
+    finally:
+        stop.set()

@@ -120,6 +120,20 @@ export const api = {
     const resp = await request("POST", timing ? "/api/simulate?timing=true" : "/api/simulate", spec, signal);
     await readLines(resp, onMessage);
   },
+
+  /**
+   * Run a design optimization (POST /api/optimize) of a spec with a design block: onMessage receives each
+   * NDJSON line as it arrives ({type: "iteration", ...} per optimizer iteration, then {type: "result", ...} or
+   * {type: "error", detail}). A spec the server refuses throws an ApiError (422, field errors) before anything
+   * streams. onStart({timeLimit}) is called once the stream opens (timeLimit: the run's time limit in s, the
+   * server's X-Cmech-Time-Limit header, or null). Abort with the signal: the server stops the work.
+   */
+  async optimize(spec, onMessage, signal, { onStart } = {}) {
+    const resp = await request("POST", "/api/optimize", spec, signal);
+    const limit = Number(resp.headers.get("X-Cmech-Time-Limit"));
+    onStart?.({ timeLimit: Number.isFinite(limit) && limit > 0 ? limit : null });
+    await readLines(resp, onMessage);
+  },
 };
 
 /** Feed every complete line of an NDJSON response body to onMessage (parsed), as the bytes arrive. */

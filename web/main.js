@@ -8,6 +8,7 @@ import { measureText } from "./draw.js";
 import { Tools, TOOLS } from "./tools.js";
 import { renderOutline, renderProperties, deleteSelection, setMaterials, isDynamic } from "./panels.js";
 import { AnimationView } from "./anim.js";
+import { DesignView } from "./design.js";
 import { renderStatus, renderResultTables, selectionResultRows } from "./results.js";
 import { SweepPanel } from "./sweep.js";
 import { renderParams } from "./params.js";
@@ -77,6 +78,21 @@ const anim = new AnimationView($("#anim"), store, {
     store.selection = null; // the mechanism's properties show the time stepping
   }),
 });
+
+// the Design tab: a design optimization of the spec's design block (POST /api/optimize)
+const design = new DesignView($("#design"), store, {
+  onErrors: (errors, text) => store.setErrors(errors, text), // the mechanism's fields are marked where they belong
+  onState: () => renderStatusNow(),
+  onApply: (spec) => applySpec(spec),
+});
+
+/** Apply: the optimized spec into the editor (one undoable edit), solved again unless live solving does it. */
+function applySpec(spec) {
+  store.load(spec, "apply the optimized design");
+  store.answer = { kind: "none" };
+  renderAll();
+  if (!liveOn()) solveStatic();
+}
 
 function isBusy() {
   return pendingSolves > 0 || (liveOn() && live.busy);
@@ -274,6 +290,7 @@ store.on("change", (ev) => {
     else live.request(store.specText());
   }
   if (display.view === "anim" && !ev.preview) anim.renderControls();
+  if (display.view === "design" && !ev.preview) design.render();
 });
 store.on("select", () => {
   followSelection();
@@ -290,6 +307,7 @@ store.on("answer", () => {
   if (store.drag) statusSoon();
   else renderPanels();
   canvas.render();
+  if (display.view === "design" && !store.drag) design.renderForm(); // (the solve's errors of the design fields)
 });
 
 // ---------------------------------------------------------------- examples and files
@@ -458,6 +476,8 @@ function showView(view) {
   $("#view3d").hidden = view !== "3d";
   $("#anim").hidden = view !== "anim";
   anim.show(view === "anim");
+  $("#design").hidden = view !== "design";
+  design.show(view === "design");
   if (view === "3d") open3D();
   else if (view === "2d") canvas.render();
 }
@@ -669,6 +689,7 @@ window.cmech = Object.freeze({
   sweepFrame: () => copy(display.sweepFrame),
   anim: () => copy(anim.state()),
   animSeries: () => copy(anim.series()),
+  design: () => copy(design.state()),
   session: () => sessionId(),
   nextId: (prefix) => nextId(store.spec, prefix),
   fmt: (x, digits) => fmt(x, digits),

@@ -699,7 +699,7 @@ export function renderProperties(container, store, errors, resultRows) {
 /** Raw JSON of the selected item (or the spec's other settings): every field, editable. */
 function jsonEditor(store, sel) {
   const spec = store.spec;
-  const OTHER = ["description", "analysis", "dynamics", "solver", "checks", "reference"];
+  const OTHER = ["description", "analysis", "dynamics", "solver", "design", "checks", "reference"]; // (design: the Design tab's block)
   const value = sel
     ? { joint: spec.joints, link: spec.links, load: spec.loads }[sel.kind][sel.index]
     : Object.fromEntries(OTHER.filter((k) => spec[k] !== undefined).map((k) => [k, spec[k]]));

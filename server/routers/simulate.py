@@ -13,7 +13,7 @@ from fastapi.responses import Response, StreamingResponse
 
 from solver import Spec, SpecError
 
-from .._common import error_response, failure_response, run_job, session_of
+from .._common import first_event, run_job, session_of
 from .._jobs import Event
 from .._limits import estimate_work
 from .._models import error_responses
@@ -57,16 +57,9 @@ async def simulate_stream(spec: Spec, request: Request,
     t0 = time.perf_counter()
     events = run_job(request, "simulate", spec, limits, timing, scene is not None, heavy=heavy, key=session,
                      seconds=2 * limits.solve_seconds)
-    try:
-        first: Event = await anext(events)  # ("start", info): the first frame is computed (invalid input raised)
-    except SpecError as exc:
-        await events.aclose()
-        return error_response(exc)
-    except JobFailed as exc:
-        await events.aclose()
-        return failure_response(exc)
-    except StopAsyncIteration:  # (a job ends with its summary: not reached)
-        return failure_response(JobFailed(500, "the simulation ended without an answer"))
+    first = await first_event(events, "simulation")  # ("start", info): the first frame is computed
+    if isinstance(first, Response):
+        return first
     started = first[0] == "start"
     anim = scene.start_animation(session, **first[1]) if scene is not None and started else None
 

@@ -11,7 +11,7 @@ from fastapi.responses import Response, StreamingResponse
 
 from solver import SpecError
 
-from .._common import error_response, failure_response, run_job, session_of
+from .._common import first_event, run_job, session_of
 from .._jobs import Event, frame_line
 from .._limits import estimate_work
 from .._models import SweepRequest, error_responses
@@ -44,14 +44,9 @@ async def sweep_stream(body: SweepRequest, request: Request) -> Response:
     heavy = body.arclength or estimate_work(body.spec, frames=body.steps) >= limits.heavy_work
     events = run_job(request, "sweep", body, limits, heavy=heavy, key=session,
                      seconds=limits.sweep_seconds + 2 * limits.solve_seconds)
-    try:
-        await anext(events)  # ("start", None): planned (invalid input has raised)
-    except SpecError as exc:
-        await events.aclose()
-        return error_response(exc)
-    except JobFailed as exc:
-        await events.aclose()
-        return failure_response(exc)
+    started = await first_event(events, "sweep")  # ("start", None): planned (invalid input has raised)
+    if isinstance(started, Response):
+        return started
     scene = request.app.state.scene
 
     async def lines() -> AsyncIterator[bytes]:
