@@ -23,7 +23,6 @@ densely, larger ones as a sparse LU.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,6 +35,8 @@ from numba import njit
 from .._model import N_E, Model
 from .._shooting import Problem
 from ._kernel import HIST_COLS, N_STATE, flow_dynamic
+
+_GETRF, _GETRS = scipy.linalg.get_lapack_funcs(("getrf", "getrs"), dtype=np.float64)
 
 __all__ = ["DynamicProblem", "JointMass", "DENSE_MAX"]
 
@@ -274,18 +275,25 @@ class DynamicProblem:
         self.flat = self.rows * self.n + self.cols
 
     def factor(self, J: np.ndarray | scipy.sparse.csc_matrix) -> Any:
-        """An LU factorization of ``J`` (None where it is singular)."""
+        """An LU factorization of ``J`` (None where it is singular): LAPACK's getrf called directly for a dense
+        ``J`` (scipy's wrapper costs as much as the factorization at this size), SuperLU for a sparse one."""
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error", scipy.linalg.LinAlgWarning)  # (an exactly singular pivot)
-                if isinstance(J, np.ndarray):
-                    return scipy.linalg.lu_factor(J, check_finite=False)
-                return scipy.sparse.linalg.splu(J)
-        except (RuntimeError, ValueError, np.linalg.LinAlgError, scipy.linalg.LinAlgWarning):
+            if isinstance(J, np.ndarray):
+                lu, piv, info = _GETRF(J)
+                if info != 0 or not np.all(np.isfinite(lu.diagonal())):
+                    return None  # (info > 0: an exactly zero pivot)
+                return lu, piv
+            return scipy.sparse.linalg.splu(J)
+        except (RuntimeError, ValueError, np.linalg.LinAlgError):
             return None
 
     @staticmethod
     def solve_factored(lu: Any, G: np.ndarray) -> np.ndarray | None:
         """``J^-1 G`` from :meth:`factor`'s result (None when not finite)."""
-        dz = scipy.linalg.lu_solve(lu, G, check_finite=False) if isinstance(lu, tuple) else lu.solve(G)
+        if isinstance(lu, tuple):
+            dz, info = _GETRS(lu[0], lu[1], G)
+            if info != 0:
+                return None
+        else:
+            dz = lu.solve(G)
         return dz if np.all(np.isfinite(dz)) else None
