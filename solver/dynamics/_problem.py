@@ -89,6 +89,88 @@ def _residual(z, y1, w, be_ptr, be_idx, be_val, c, bl_ptr, bl_idx, bl_val, bx_pt
     return G
 
 
+@njit(cache=True, nogil=True)
+def _lu_solve(lu, piv, b):  # pragma: no cover - compiled
+    """``A^-1 b`` from LAPACK getrf's ``lu`` (n, n) and 0-based ``piv`` (n,)."""
+    n = b.shape[0]
+    x = b.copy()
+    for i in range(n):
+        p = piv[i]
+        if p != i:
+            x[i], x[p] = x[p], x[i]
+    for j in range(n):  # (column order: lu is Fortran-ordered)
+        xj = x[j]
+        if xj != 0.0:
+            for i in range(j + 1, n):
+                x[i] -= lu[i, j] * xj
+    for j in range(n - 1, -1, -1):
+        x[j] /= lu[j, j]
+        xj = x[j]
+        if xj != 0.0:
+            for i in range(j):
+                x[i] -= lu[i, j] * xj
+    return x
+
+
+@njit(cache=True, nogil=True)
+def _mass_loads(z, y1, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last):  # pragma: no cover
+    """The load values ``w`` with the point masses' inertia and weight (as :meth:`DynamicProblem.residual_jacobian`)."""
+    out = w.copy()
+    for k in range(m_mass.shape[0]):
+        i = m_link[k]
+        if m_end[k] == 0:
+            rx, ry = z[6 * i + 2], z[6 * i + 3]
+        else:
+            rx, ry = y1[last[i], 2], y1[last[i], 3]
+        ax = alpha * (rx - mass_beta[k, 2]) + mass_beta[k, 0]
+        ay = alpha * (ry - mass_beta[k, 3]) + mass_beta[k, 1]
+        out[m_sx[k]] += -m_mass[k] * ax + mass_load[k, 0]
+        out[m_sy[k]] += -m_mass[k] * ay + mass_load[k, 1]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def chord_iterations(z, G, res, y1, nodes, integrals, lu, piv, max_iter, contraction, tol, flow, beta, alpha, w,
+                     mass, res_args):  # pragma: no cover - compiled
+    """Chord iterations ``z <- z - J_old^-1 G(z)`` with a kept factorization (``lu``, ``piv``), each accepted
+    only when it shrinks ``max|G|`` by ``contraction``; stops at ``max|G| <= tol (1 + max|y1|)``.
+
+    ``flow`` is :meth:`DynamicProblem.flow`'s fixed arguments ``(par, seg_col, aux, pload, wnode, inert, nsteps,
+    A, b)``, ``mass`` the point masses' ``(mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)``.
+
+    Returns ``(z, G, res, tol_z, y1, nodes, integrals, iterations, converged)`` of the last accepted point
+    (the start's when none was)."""
+    par, seg_col, aux, pload, wnode, inert, nsteps, A, b = flow
+    mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last = mass
+    K = seg_col.shape[0]
+    tol_z = tol * (1.0 + np.max(np.abs(y1)))
+    its = 0
+    starts = np.empty((K, 6))
+    for _ in range(max_iter):
+        dz = _lu_solve(lu, piv, G)
+        if not np.all(np.isfinite(dz)):
+            break
+        trial = z - dz
+        for k in range(K):
+            for d in range(6):
+                starts[k, d] = trial[seg_col[k] + d]
+        y1_t, _, nodes_t, int_t, ok = flow_dynamic(par, starts, aux, pload, beta, wnode, inert, nsteps, A, b,
+                                                   alpha, False, True)
+        its += 1
+        if not np.all(ok):
+            break
+        wt = _mass_loads(trial, y1_t, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)
+        G_t = _residual(trial, y1_t, wt, *res_args)
+        r_t = np.max(np.abs(G_t))
+        if not r_t <= contraction * res:
+            break
+        z, G, res, y1, nodes, integrals = trial, G_t, r_t, y1_t, nodes_t, int_t
+        tol_z = tol * (1.0 + np.max(np.abs(y1)))
+        if res <= tol_z:
+            return z, G, res, tol_z, y1, nodes, integrals, its, True
+    return z, G, res, tol_z, y1, nodes, integrals, its, False
+
+
 class DynamicProblem:
     """The shooting system of one time step (see the module docstring).
 
@@ -137,6 +219,8 @@ class DynamicProblem:
             n = int(self.nsteps[k])
             self.wnode[k, : n + 1] = static.seg_du[k] / n
             self.wnode[k, [0, n]] *= 0.5
+        self._mass_args: tuple | None = None
+        self._flow_args: tuple = ()
         self._tables()
 
     # ------------------------------------------------------------------ setup
@@ -199,6 +283,27 @@ class DynamicProblem:
         tab = self.tableau
         return flow_dynamic(self.par, np.ascontiguousarray(self.starts(z)), self.aux, self.pload, beta, self.wnode,
                             self.inert, self.nsteps, tab.A, tab.b, float(alpha), sens, record)
+
+    def chord(self, z: np.ndarray, G: np.ndarray, res: float, rec: tuple, lu: Any, beta: np.ndarray, alpha: float,
+              w: np.ndarray, mass_beta: np.ndarray, mass_load: np.ndarray, tol: float, max_iter: int,
+              contraction: float) -> tuple | None:
+        """:func:`chord_iterations` from ``z`` (residual ``G``, ``max|G| = res``, recorded flow ``rec``) with a
+        dense factorization of :meth:`factor` (None for a sparse one: the caller iterates)."""
+        if not isinstance(lu, tuple):
+            return None
+        tab = self.tableau
+        if self._mass_args is None:
+            ms = self.masses
+            self._mass_args = (np.array([m.mass for m in ms], dtype=float), np.array([m.slot_x for m in ms], np.int64),
+                               np.array([m.slot_y for m in ms], np.int64), np.array([m.link for m in ms], np.int64),
+                               np.array([m.end for m in ms], np.int64), self.last.astype(np.int64))
+            self._flow_args = (self.par, self.seg_col.astype(np.int64), self.aux, self.pload, self.wnode, self.inert,
+                               self.nsteps, tab.A, tab.b)
+        mass = (np.ascontiguousarray(mass_beta, dtype=float).reshape(-1, 4),
+                np.ascontiguousarray(mass_load, dtype=float).reshape(-1, 2), *self._mass_args)
+        return chord_iterations(z, G, float(res), rec[0], rec[1], rec[2], lu[0], lu[1], int(max_iter),
+                                float(contraction), float(tol), self._flow_args, beta, float(alpha),
+                                np.ascontiguousarray(w, dtype=float), mass, self._res_args)
 
     def joint_position(self, z: np.ndarray, y1: np.ndarray, jm: JointMass) -> np.ndarray:
         """Position (2,) of a point mass's joint."""

@@ -35,8 +35,10 @@ DEFAULT_SEGMENTS = 4     # shooting segments per link (solver.segments overrides
 DEFAULT_STEPS = 8        # Runge-Kutta steps per segment (solver.steps overrides)
 DEFAULT_INTEGRATOR = "rk4"  # its stage nodes carry the motion (solver.integrator overrides)
 MAX_NEWTON = 25          # iterations per time step
-CHORD_MAX = 8            # chord iterations (the last factorization) before Newton's own
-CHORD_CONTRACTION = 0.25  # ... each of which must shrink the residual at least this much
+CHORD_MAX = 12           # chord iterations (the last factorization) before Newton's own
+CHORD_CONTRACTION = 0.5  # ... each of which must shrink the residual at least this much
+CHORD_ALPHA = 1e-6       # ... kept for a step whose Newmark alpha = 1 / (a2 dt^2) is within this (relative):
+                         # evened-out steps differ in their last digits
 RESIDUAL_FACTOR = 1e-3   # a step converges at max|G| <= RESIDUAL_FACTOR * solver.tol (1 + max|state|) (scaled)
 BACKTRACK = 0.5
 MIN_DAMPING = 2.0**-10
@@ -266,7 +268,16 @@ def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.nda
         return z, True, 0, res, rec
     its = 0
     cached = st.chord
-    if cached is not None and cached[0] == alpha:
+    if cached is not None and abs(cached[0] - alpha) <= CHORD_ALPHA * alpha and G is not None and rec is not None:
+        out = dyn.chord(z, G, res, rec, cached[1], beta, alpha, w, mass_beta, st.mass_weight, tol, CHORD_MAX,
+                        CHORD_CONTRACTION)
+        if out is not None:  # (the compiled loop: a dense factorization)
+            z, G, res, tol_z, y1c, nodes_c, int_c, its, done = out
+            rec = (y1c, nodes_c, int_c)
+            if done:
+                return z, True, its, res, rec
+            cached = None
+    if cached is not None and abs(cached[0] - alpha) <= CHORD_ALPHA * alpha:
         for _ in range(CHORD_MAX):
             if G is None:
                 break

@@ -41,3 +41,26 @@ def test_jacobian_matches_central_differences(name):
             g.append(dyn.residual_jacobian(zz, y1s, S, w, alpha, mass_beta, st.mass_weight, jac=False)[0])
         fd = (g[0] - g[1]) / (2 * eps)
         assert np.max(np.abs(fd - J @ d)) <= 1e-6 * (1.0 + np.max(np.abs(J @ d)))
+
+
+def test_compiled_lu_solve_equals_lapack() -> None:
+    """The chord loop's triangular solves on LAPACK getrf's factors (pivoted rows) equal numpy's solve."""
+    from solver.dynamics._problem import _GETRF, _lu_solve
+
+    rng = np.random.default_rng(4)
+    for n in (1, 5, 144):
+        A = rng.normal(size=(n, n)) + (0.5 * n if n > 1 else 1.0) * np.eye(n)[rng.permutation(n)]
+        b = rng.normal(size=n)
+        lu, piv, info = _GETRF(A)
+        assert info == 0
+        x = _lu_solve(lu, piv, b)
+        assert np.max(np.abs(x - np.linalg.solve(A, b))) < 1e-10 * (1 + np.max(np.abs(x)))
+
+
+def test_warm_up_compiles_the_chord_loop() -> None:
+    """The compiled chord iterations are reached by the warm-up (no compilation inside a simulation's clock)."""
+    from solver.dynamics import warm_up_dynamics
+    from solver.dynamics._problem import chord_iterations
+
+    warm_up_dynamics()
+    assert chord_iterations.signatures
