@@ -22,7 +22,16 @@ from ._base import SpecModel
 from ._expr import ExprError, parse_formula
 from ._materials import MATERIALS, material_values
 from ._spec_design import Design
-from ._spec_dynamic import TIME_FIELDS, Damping, Newmark, TimeFunction, TimeGrid, TimeTable, time_function
+from ._spec_dynamic import (
+    TIME_FIELDS,
+    Damping,
+    InitialVelocity,
+    Newmark,
+    TimeFunction,
+    TimeGrid,
+    TimeTable,
+    time_function,
+)
 from ._units import FORCE_UNITS, LENGTH_UNITS
 
 __all__ = [
@@ -520,13 +529,15 @@ class Dynamics(_Base):
     solve of the links' equations of motion on every step.
 
     ``preload``: loads of a static solve that gives the initial state, released at ``t = 0`` (the thesis'
-    Ex. I.1); without it the mechanism starts undeformed.  It starts at rest either way."""
+    Ex. I.1); without it the mechanism starts undeformed.  It starts at rest, or with ``initial_velocity``
+    (a rigid-body velocity field)."""
 
     time: TimeGrid
     newmark: Newmark = Field(default_factory=Newmark)
     damping: Damping = Field(default_factory=Damping)
     preload: Annotated[list[Load], Field(max_length=MAX_LOADS)] = Field(default_factory=list)
     rotary_inertia: bool = True  # the rotational inertia rho I of the links' sections (Eq. 3.9a)
+    initial_velocity: InitialVelocity | None = None
 
 
 class Bound(_Base):
@@ -609,6 +620,47 @@ def _from_validation_error(exc: ValidationError) -> SpecError:
     return SpecError(problems)
 
 
+def velocity_centre(spec: Spec, iv: InitialVelocity) -> tuple[float, float] | None:
+    """The centre ``about`` of an initial velocity field in spec units (None: an unknown joint id)."""
+    if isinstance(iv.about, str):
+        jt = next((j for j in spec.joints if j.id == iv.about), None)
+        return None if jt is None else (jt.x, jt.y)
+    return float(iv.about[0]), float(iv.about[1])
+
+
+def _check_initial_velocity(spec: Spec, iv: InitialVelocity) -> list[tuple[str, str]]:
+    """Grounds must not move in the initial velocity field (a clamped one must not turn either, unless a
+    prescribed rotation drives it)."""
+    where = "dynamics.initial_velocity"
+    centre = velocity_centre(spec, iv)
+    if centre is None:
+        return [(f"{where}.about", f"no joint {iv.about!r}: give a joint id or a point [x, y]")]
+    xs = [j.x for j in spec.joints] + [centre[0]]
+    ys = [j.y for j in spec.joints] + [centre[1]]
+    size = max(max(xs) - min(xs), max(ys) - min(ys), 1e-300)
+    eps = 1e-9 * (abs(iv.vx) + abs(iv.vy) + abs(iv.omega) * size) + 1e-300
+    problems: list[tuple[str, str]] = []
+    driven = {ld.joint for ld in spec.loads if ld.rotation is not None}
+    for j in spec.joints:
+        if j.ground is None:
+            continue
+        vx = iv.vx - iv.omega * (j.y - centre[1])
+        vy = iv.vy + iv.omega * (j.x - centre[0])
+        if isinstance(j.ground, Slider):
+            dx, dy = j.ground.slider
+            norm = math.hypot(dx, dy)
+            moving = abs(-vx * dy + vy * dx) / norm > eps
+        else:
+            moving = math.hypot(vx, vy) > eps
+        if moving:
+            problems.append((where, f"the field moves the ground {j.id} at ({vx:.4g}, {vy:.4g}) per second: a ground "
+                             "cannot move (centre a rotation on a pinned ground with \"about\", or give no velocity)"))
+        elif j.type == "clamped" and iv.omega != 0.0 and j.id not in driven:
+            problems.append((where, f"the field turns the clamped ground {j.id} at {iv.omega:g} rad/s: a clamp "
+                             "cannot turn (make it a pin, \"type\": \"revolute\", or drive it with a rotation)"))
+    return problems
+
+
 def _check_dynamics(spec: Spec) -> list[tuple[str, str]]:
     """The dynamic parts of a spec: only a dynamic analysis has time functions, masses and time stepping."""
     problems: list[tuple[str, str]] = []
@@ -620,6 +672,8 @@ def _check_dynamics(spec: Spec) -> list[tuple[str, str]]:
         problems.append(("design", "a design optimization runs on static analyses; delete \"design\" or the dynamics"))
     if not dynamic and spec.dynamics is not None:
         problems.append(("dynamics", 'time stepping is for "analysis": "dynamic"; set it, or delete "dynamics"'))
+    if spec.dynamics is not None and spec.dynamics.initial_velocity is not None:
+        problems += _check_initial_velocity(spec, spec.dynamics.initial_velocity)
     end = spec.dynamics.time.end if spec.dynamics is not None else 1.0
     for i, ld in enumerate(spec.loads):
         for f, v in (ld.functions or {}).items():

@@ -16,8 +16,8 @@ from pydantic import Field, model_validator
 from ._base import SpecModel
 from ._expr import ExprError, Formula, parse_formula
 
-__all__ = ["TimeTable", "TimeGrid", "Newmark", "Damping", "TimeFunction", "time_function", "MAX_TIME_STEPS",
-           "DEFAULT_SIGMA", "TIME_FIELDS"]
+__all__ = ["TimeTable", "TimeGrid", "Newmark", "Damping", "InitialVelocity", "TimeFunction", "time_function",
+           "MAX_TIME_STEPS", "DEFAULT_SIGMA", "TIME_FIELDS"]
 
 MAX_TIME_STEPS = 200_000  # time steps of one simulation, at most
 MAX_TABLE_POINTS = 10_000
@@ -146,6 +146,18 @@ class Newmark(SpecModel):
             return self.a1, self.a2
         s = DEFAULT_SIGMA if self.sigma is None else self.sigma
         return 0.5 + s, 0.5 * (1.0 + s) ** 2
+
+
+class InitialVelocity(SpecModel):
+    """A rigid-body velocity field at ``t = 0``: every mass point at ``r`` moves with
+    ``(vx, vy) + omega k x (r - r_about)`` and turns at ``omega``.  ``vx, vy`` in the spec's length unit per
+    second, ``omega`` in rad/s, ``about`` a joint id or a point ``[x, y]`` (default: the origin).  Grounds must
+    not move in it (a pinned ground may be the centre of a rotation; a slider may slide along its axis)."""
+
+    vx: Annotated[float, Field(ge=-1e9, le=1e9)] = 0.0
+    vy: Annotated[float, Field(ge=-1e9, le=1e9)] = 0.0
+    omega: Annotated[float, Field(ge=-1e6, le=1e6)] = 0.0
+    about: str | tuple[float, float] = (0.0, 0.0)
 
 
 class Damping(SpecModel):

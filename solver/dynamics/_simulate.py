@@ -22,7 +22,7 @@ import numpy as np
 from .._model import Model, build_model
 from .._shooting import Discretization, Problem, problem_for
 from .._solve import solve_model
-from .._spec import Spec, SpecError, load_spec
+from .._spec import Spec, SpecError, load_spec, velocity_centre
 from .._spec_dynamic import MAX_TIME_STEPS, TimeFunction
 from .._threads import small_system_threads
 from ._history import ENERGY_FIELDS, Frame, History
@@ -431,11 +431,38 @@ def _initial_motion(st: _Setup) -> _Motion:
     q = _node_state(nodes)
     mass_r = np.array([dyn.joint_position(z, y1, jm) for jm in dyn.masses]).reshape(-1, 2)
     keys = {(i, e) for _, i, e, _ in st.force_slots} | set(st.prescribed_ends)
-    vel = np.zeros_like(q)
+    vel, mass_v = _initial_velocities(st, q, mass_r)
     acc, mass_a = _initial_accelerations(st, q)
-    return _Motion(0.0, z, y1, nodes, q, vel, acc, mass_r, np.zeros_like(mass_r), mass_a, _loads_at(st, 0.0),
+    assert st.spec.dynamics is not None
+    sigma = st.spec.dynamics.damping.mass  # (Eq. 3.8's damping force acts from the start: a = F / m - sigma v)
+    acc, mass_a = acc - sigma * vel, mass_a - sigma * mass_v
+    return _Motion(0.0, z, y1, nodes, q, vel, acc, mass_r, mass_v, mass_a, _loads_at(st, 0.0),
                    {key: _end_values(dyn, z, y1, *key) for key in keys},
-                   _energies(st, integrals, vel, mass_r, np.zeros_like(mass_r)))
+                   _energies(st, integrals, vel, mass_r, mass_v))
+
+
+def _initial_velocities(st: _Setup, q: np.ndarray, mass_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The nodes' (K, nmax + 1, 3) and the point masses' (masses, 2) velocities at ``t = 0`` (scaled lengths per
+    second): zero, or the spec's rigid-body field ``v + omega k x (r - r_about)``."""
+    spec = st.spec
+    assert spec.dynamics is not None
+    iv = spec.dynamics.initial_velocity
+    vel = np.zeros_like(q)
+    mass_v = np.zeros_like(mass_r)
+    if iv is None:
+        return vel, mass_v
+    scale = st.model.units.length / st.model.L_ref
+    centre = velocity_centre(spec, iv)
+    assert centre is not None  # (checked with the spec)
+    cx, cy = centre[0] * scale, centre[1] * scale
+    vx, vy, w = iv.vx * scale, iv.vy * scale, iv.omega
+    vel[..., 0] = vx - w * (q[..., 1] - cy)
+    vel[..., 1] = vy + w * (q[..., 0] - cx)
+    vel[..., 2] = w
+    if mass_r.size:
+        mass_v[:, 0] = vx - w * (mass_r[:, 1] - cy)
+        mass_v[:, 1] = vy + w * (mass_r[:, 0] - cx)
+    return vel, mass_v
 
 
 def _initial_accelerations(st: _Setup, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -52,7 +52,7 @@ def mutate(rng: np.random.Generator, base: dict) -> tuple[dict, list[str]]:
     spec = copy.deepcopy(base)
     done = []
     for _ in range(int(rng.integers(1, 4))):
-        kind = rng.choice(["number", "load", "mass", "time", "newmark", "model"])
+        kind = rng.choice(["number", "load", "mass", "time", "newmark", "model", "velocity"])
         if kind == "number":
             paths = [p for p in _numbers(spec) if "time" not in p]
             path = paths[int(rng.integers(len(paths)))]
@@ -82,6 +82,13 @@ def mutate(rng: np.random.Generator, base: dict) -> tuple[dict, list[str]]:
             spec["dynamics"]["newmark"] = rng.choice([{"sigma": 0.0}, {"sigma": 0.3}, {"a1": 0.5, "a2": 0.4},
                                                       {"a1": 0.6, "a2": 0.7}, {"sigma": -1}])
             done.append(f"newmark {spec['dynamics']['newmark']}")
+        elif kind == "velocity":
+            joints = [j["id"] for j in spec["joints"]]
+            iv = {"vx": float(rng.choice([0.0, 0.1, -3.0, 1e8])), "vy": float(rng.choice([0.0, 0.2, 1e-12])),
+                  "omega": float(rng.choice([0.0, 1.0, -50.0, 1e5])),
+                  "about": [joints[int(rng.integers(len(joints)))], "nowhere", [0.0, 0.0]][int(rng.integers(3))]}
+            spec["dynamics"]["initial_velocity"] = iv
+            done.append(f"initial velocity {iv}")
         else:
             spec.setdefault("solver", {})["model"] = str(rng.choice(["elastica", "reissner", "thesis-shear"]))
             done.append(f"model {spec['solver']['model']}")
