@@ -837,6 +837,11 @@ def balance(spec: dict, res: Any) -> dict[str, float]:
     tol = res.tol
     allowed_f = EQ_REL * fs + EQ_FLOOR * force_ref + quad_f + tol * turning
     allowed_m = EQ_REL * ms + EQ_FLOOR * force_ref * size + quad_m + tol * (size + l_ref) * moving
+    if model.spec.solver.integrator.startswith("series"):
+        # the power series (App. D) takes m from the derivative of the truncated series of psi, and x, y from
+        # its own series: the moment balance holds to the truncation error (within tol), not to rounding as
+        # with a Runge-Kutta tableau, whose one quadrature gives m, x and y alike
+        allowed_m += tol * ms
     return {"fx": fx, "fy": fy, "mz": mz, "force_scale": fs, "moment_scale": ms, "allowed_f": allowed_f,
             "allowed_m": allowed_m}
 
