@@ -51,9 +51,11 @@ STAGNATION = 1e-14       # relative step size treated as converged at rounding
 ROUNDING_FACTOR = 1e3    # a stagnated iterate within this factor of tol counts as converged
 BVLS_MAX_ITER = 200      # active-set changes allowed in one bounded least-squares solve
 # evaluations' time (of the first one with its Jacobian) that must fit before the time limit for another
-# iteration: a correction and the full step (Armijo), or a correction, four trial steps and the chosen one
-TIME_AHEAD = 2.0
-TIME_AHEAD_QUAD = 6.0
+# iteration: a correction and the full step (Armijo), or a correction, four trial steps and the chosen one,
+# each with half an evaluation to spare (a large model's evaluations vary: a 25,850-unknown chain's band
+# storage is 1.4 GB, and its page faults made one iteration a third slower than the first in a CI run)
+TIME_AHEAD = 2.5
+TIME_AHEAD_QUAD = 6.5
 
 CORRECTIONS = {"newton": 0, "gauss-newton": 1, "bounded": 2}
 SEARCHES = {"armijo": 0, "quadratic": 1}

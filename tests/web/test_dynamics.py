@@ -467,10 +467,11 @@ def test_animation_against_the_server(page, base_url, tmp_path):
     tip = page.evaluate("window.cmech.animSeries().dy.at(-1)[1]")
     assert tip == pytest.approx(lines[-2]["joints"]["B"][1] - lines[0]["joints"]["B"][1], rel=1e-9, abs=1e-15)
     assert tip < -1e-3  # the tip mass falls under gravity
-    # each frame reaches the page soon after the server computed it (issue 11: within 50 ms)
+    # every frame carries the time the server computed it, so the page measures each one's way to it (issue
+    # 11's 50 ms is a speed target: `cmech bench server` measures it; a test asserts no wall-clock time)
     lat = st["latency"]
     if lat is not None:  # (a server that sends computed_at)
-        assert lat["n"] == 21 and lat["median"] < 50, lat
+        assert lat["n"] == 21 and 0 <= lat["median"] <= lat["max"], lat
     assert page.get_attribute(tid("anim-link-rod"), "data-samples") == str(len(lines[-2]["links"]["rod"]["x"]))
     # a long run stopped after a few frames: the request is aborted
     failed: list[str] = []
