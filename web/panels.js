@@ -583,8 +583,31 @@ function dynamicsRows(f, store, u) {
   rows.push(f.number("mass damping", "dynamics.damping.mass", dyn.damping?.mass, "1/s", setIn(["damping", "mass"]), { placeholder: "0", also: ["dynamics.damping"] }));
   rows.push(f.check("rotary inertia ρI of the sections", "dynamics.rotary_inertia", dyn.rotary_inertia !== false,
     (s, v) => setIn(["rotary_inertia"])(s, v ? null : false)));
+  rows.push(...initialVelocityRows(f, store, u, setIn));
   rows.push(preloadEditor(f, store, u));
   return rows;
+}
+
+/**
+ * The initial velocity: a rigid-body field v + ω k × (r − r_about) at t = 0 (empty: at rest); the server refuses
+ * a field that moves a ground, and says so under these fields.
+ */
+function initialVelocityRows(f, store, u, setIn) {
+  const iv = store.spec.dynamics?.initial_velocity || {};
+  const about = { "": "the origin (0, 0)" };
+  for (const j of store.spec.joints) about[j.id] = `joint ${j.id}`;
+  const point = Array.isArray(iv.about);
+  if (point) about["(point)"] = `the point (${iv.about.join(", ")})`;
+  const at = ["initial_velocity"];
+  return [
+    h("h5", {}, "Initial velocity (a rigid-body field at t = 0)"),
+    f.number("vx", "dynamics.initial_velocity.vx", iv.vx, `${u.length}/s`, setIn([...at, "vx"]),
+      { placeholder: "0", also: ["dynamics.initial_velocity"] }),
+    f.number("vy", "dynamics.initial_velocity.vy", iv.vy, `${u.length}/s`, setIn([...at, "vy"]), { placeholder: "0" }),
+    f.number("ω", "dynamics.initial_velocity.omega", iv.omega, "rad/s", setIn([...at, "omega"]), { placeholder: "0" }),
+    f.select("about", "dynamics.initial_velocity.about", point ? "(point)" : (iv.about || ""), about,
+      (s, v) => { if (v !== "(point)") setIn([...at, "about"])(s, v || null); }, { exact: true }),
+  ];
 }
 
 /**

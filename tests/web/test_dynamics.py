@@ -233,6 +233,15 @@ def test_dynamic_spec_is_edited_in_the_panels(page, tmp_path):
         "newmark": {"a1": 0.505, "a2": 0.6},
         "preload": [{"joint": "B", "Fy": -0.02}],
     }
+    # an initial velocity: a spin about A; emptied again, the block goes
+    page.fill(tid("prop-dynamics.initial_velocity.omega"), "2")
+    page.press(tid("prop-dynamics.initial_velocity.omega"), "Enter")
+    page.select_option(tid("prop-dynamics.initial_velocity.about"), "A")
+    assert spec_of(page)["dynamics"]["initial_velocity"] == {"omega": 2, "about": "A"}
+    page.select_option(tid("prop-dynamics.initial_velocity.about"), "")
+    page.fill(tid("prop-dynamics.initial_velocity.omega"), "")
+    page.press(tid("prop-dynamics.initial_velocity.omega"), "Enter")
+    assert "initial_velocity" not in spec_of(page)["dynamics"]
     # a point mass at B, the link's mass (an EI link has none: the panel says so and gives it a section)
     page.click(tid("item-joint-1"))
     page.fill(tid("prop-mass"), "0.01")
@@ -275,8 +284,8 @@ def test_dynamic_spec_is_edited_in_the_panels(page, tmp_path):
     assert s["dynamics"]["preload"] == [{"joint": "B", "Fy": -20}] and s["joints"][1]["mass"] == 0.01
     # every change was one undoable edit: back to the static spec as it was opened
     page.keyboard.press("Escape")
-    assert page.evaluate("window.cmech.history()")["undo"] - edits == 20
-    for _ in range(20):
+    assert page.evaluate("window.cmech.history()")["undo"] - edits == 24
+    for _ in range(24):
         page.keyboard.press("Control+z")
     assert spec_of(page) == static
     page.keyboard.press("Control+Shift+z")
