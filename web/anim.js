@@ -4,7 +4,7 @@
 // joint's displacement and the energy balance against time. The page does no mechanics: every number
 // drawn is the server's (the plots only add the energies up into kinetic and work).
 
-import { h, esc, fmt, unitsOf, download } from "./util.js";
+import { h, esc, fmt, unitsOf, download, ticks } from "./util.js";
 import { linkPreview } from "./geometry.js";
 import { api } from "./api.js";
 
@@ -20,15 +20,6 @@ const ENERGY_SERIES = [
   ["work", "work done", "#ff7f0e", (e) => (e.work_loads ?? 0) + (e.work_prescribed ?? 0)],
   ["balance", "balance error", "#d62728", (e) => e.balance_error ?? 0],
 ];
-
-function ticks(lo, hi, n = 5) {
-  if (!(hi > lo)) return [lo];
-  const raw = (hi - lo) / n, p = 10 ** Math.floor(Math.log10(raw));
-  const step = [1, 2, 5, 10].map((m) => m * p).find((s) => s >= raw);
-  const out = [];
-  for (let v = Math.ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) out.push(Number(v.toPrecision(12)));
-  return out;
-}
 
 /**
  * A line plot as SVG markup: series [{key, label, colour, pts: [[t, v], ...]}] over t in [0, tEnd], with

@@ -7,7 +7,7 @@
 // overlaid (dashed start, solid optimum), and Apply, which loads the optimized spec into the editor.
 // The page does no mechanics: every number shown is the server's.
 
-import { h, esc, fmt, unitsOf, parseNum, rerender, clone } from "./util.js";
+import { h, esc, fmt, unitsOf, parseNum, rerender, clone, ticks } from "./util.js";
 import { LOAD_FIELDS, normalizeErrors } from "./spec.js";
 import { api } from "./api.js";
 
@@ -135,15 +135,6 @@ export function resultValue(result, name) {
 }
 
 const isDesignField = (field) => /^design(\.|\[|$)/.test(field || "");
-
-function ticks(lo, hi, n = 5) {
-  if (!(hi > lo)) return [lo];
-  const raw = (hi - lo) / n, p = 10 ** Math.floor(Math.log10(raw));
-  const step = [1, 2, 5, 10].map((m) => m * p).find((s) => s >= raw);
-  const out = [];
-  for (let v = Math.ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) out.push(Number(v.toPrecision(12)));
-  return out;
-}
 
 /** The progress plot: the objective against the iteration (0: the start, once the result gives it). */
 function progressSVG(points, { w = 420, hgt = 200, yLabel = "" } = {}) {

@@ -6,7 +6,7 @@
 // Limit points are marked on the plot: the ones the arc-length trace reports, and under displacement
 // control the extremes of the plotted reaction (each one a limit load of force control).
 
-import { h, fmt, unitsOf, parseNum, download, esc } from "./util.js";
+import { h, fmt, unitsOf, parseNum, download, esc, ticks } from "./util.js";
 import { LOAD_FIELDS, normalizeErrors } from "./spec.js";
 import { api } from "./api.js";
 
@@ -41,15 +41,6 @@ function frameColumns(result) {
 function unitOf(name, u) {
   const q = name.split(".").pop();
   return { dx: u.length, dy: u.length, rotation: "rad", Rx: u.force, Ry: u.force, RM: u.moment, Fx: u.force, Fy: u.force, M: u.moment }[q] ?? "";
-}
-
-function ticks(lo, hi, n = 5) {
-  if (!(hi > lo)) return [lo];
-  const raw = (hi - lo) / n, p = 10 ** Math.floor(Math.log10(raw));
-  const step = [1, 2, 5, 10].map((m) => m * p).find((s) => s >= raw);
-  const out = [];
-  for (let v = Math.ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) out.push(Number(v.toPrecision(12)));
-  return out;
 }
 
 /** Least-squares slope of y over x. */

@@ -123,3 +123,13 @@ export function isDirty(el) {
   if (el.type === "checkbox" || el.type === "radio" || el.type === "file" || el.type === "range") return false;
   return el.value !== el.defaultValue;
 }
+
+/** Round axis ticks between lo and hi: about n steps of 1, 2 or 5 times a power of ten. */
+export function ticks(lo, hi, n = 5) {
+  if (!(hi > lo)) return [lo];
+  const raw = (hi - lo) / n, p = 10 ** Math.floor(Math.log10(raw));
+  const step = [1, 2, 5, 10].map((m) => m * p).find((s) => s >= raw);
+  const out = [];
+  for (let v = Math.ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) out.push(Number(v.toPrecision(12)));
+  return out;
+}

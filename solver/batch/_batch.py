@@ -168,13 +168,13 @@ def _loads_batch(model: Model, cases: Cases, tol: float, workers: int, predict: 
     if first.status != "converged" or first._state is None:
         notes.append(f"the reference case {ref} (the largest load) did not converge ({first.message}): every case is "
                      "solved singly")
-        return _each_single(model, W, out, workers, progress), model
+        return _each_single(model, W, out, progress), model
     disc = first._state.disc
     prob = problem_for(model, disc)
     fine = prob.doubled()
     if fine is None:
         notes.append("the reference grid is at the step cap (no step doubling): every case is solved singly")
-        return _each_single(model, W, out, workers, progress), model
+        return _each_single(model, W, out, progress), model
     notes.append(f"discretization of the reference case {ref} (the largest load): segments {list(disc.segments)}, "
                  f"steps {list(disc.steps)}, integrator {disc.tableau.name}; each thread's first case by a single "
                  "solve, then warm starts along the cases" + (" with the tangent predictor" if predict else ""))
@@ -261,7 +261,7 @@ def _run_parts(work: Callable[[int, int], None], bounds: np.ndarray) -> None:
         raise errors[0]
 
 
-def _each_single(model: Model, W: np.ndarray, out: _Solved, workers: int, progress: Progress | None) -> _Solved:
+def _each_single(model: Model, W: np.ndarray, out: _Solved, progress: Progress | None) -> _Solved:
     for c in range(W.shape[0]):
         _single(model, W[c], out, c)
         if progress is not None:
