@@ -18,9 +18,10 @@ provides them: the undeformed state with cached factors, or a Newton solve).
 At ``lam = 1`` the same call can run the step-doubling error estimate.
 
 Under a time limit each stage starts only if it fits: a load step needs ``TIME_AHEAD``
-evaluations' time (the longest evaluation seen so far, measured per corrector call), the
-step-doubling check ``DOUBLING_AHEAD``; otherwise the call returns with ``TIME_LIMIT``
-(or, at ``lam = 1``, without the estimate).
+evaluations' time and a correction's (the longest of each seen so far in the solve, ``clock``),
+a tangent a correction and the next step, the step-doubling check ``DOUBLING_AHEAD``
+evaluations and a correction; otherwise the call returns with ``TIME_LIMIT`` (or, at
+``lam = 1``, without the estimate).
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ def _tangent(J, rhs, band):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res_tol, max_iter, lb, ub, min_damping,
-                     t_end, flow, asm, load_unit, rhs_unit, secant, double, flow_fine, asm_fine
+                     t_end, flow, asm, load_unit, rhs_unit, secant, double, flow_fine, asm_fine, clock
                      ):  # pragma: no cover - compiled
     """Trace ``lam`` from 0 to 1 from the zero-load state ``z0`` (see the module docstring).
 
@@ -102,7 +103,7 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
         False: one step straight to ``lam = 1`` (no predictor, no guard).
     dlam0 : float
         First step.
-    kind, search, mask, lb, ub, t_end, flow, asm :
+    kind, search, mask, lb, ub, t_end, flow, asm, clock :
         As for :func:`solver._newton.run_iteration`.
     res_tol : float
         Residual tolerance at ``lam = 1``.
@@ -149,7 +150,6 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
     outcome = -1
     mid_tol = max(INTERMEDIATE_RESIDUAL, res_tol)
     timed = t_end < np.inf
-    cost = 0.0  # s per evaluation (the longest corrector call per its evaluations so far)
     while lam < 1.0:
         attempts += 1
         if attempts > MAX_CONT_ATTEMPTS:
@@ -166,15 +166,13 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
         zp = z + (target - lam) * t if have_t else z.copy()
         if timed:
             t_call = _now()
-            if t_call + TIME_AHEAD * cost > t_end:
+            if t_call + TIME_AHEAD * clock[0] + clock[1] > t_end:
                 last_status = TIME_LIMIT
                 break
         yn, status, its, res, full, Jn, y1p, y1n = run_iteration(
             zp, kind, search, mask, res_tol if target >= 1.0 else mid_tol, its_max, lb, ub,
             CONT_MIN_DAMPING if allow else min_damping, t_end, flow, asm, target * load_unit, load_unit[:0],
-            (False, z[:0], z[:0], 0.0))
-        if timed:
-            cost = max(cost, (_now() - t_call) / (its + 1))
+            (False, z[:0], z[:0], 0.0), clock)
         iterations += its
         ok = status == CONVERGED or status == ROUNDING
         jump = limit = 0.0
@@ -187,7 +185,15 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
                 t = (yn - z) / (target - lam)  # large systems: the secant, not another dense factorization
                 have_t = True
             elif target < 1.0:
+                if timed and _now() + clock[1] + TIME_AHEAD * clock[0] > t_end:
+                    lam, z, y1, J = target, yn, y1n, Jn
+                    load_steps += 1
+                    last_status = TIME_LIMIT
+                    break
+                t_fac = _now()
                 t, have_t = _tangent(Jn, rhs_unit, asm[16])
+                if timed:
+                    clock[1] = max(clock[1], _now() - t_fac)
             lam, z, y1, J = target, yn, y1n, Jn
             load_steps += 1
             if its <= FAST_STEP_ITERS and jump <= 0.5 * limit:
@@ -202,7 +208,7 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
     nl = asm[5].shape[0]
     doubling = (np.inf, z.copy(), np.inf, np.zeros((nl, 10)), np.zeros((nl, 10)), z.copy())
     if lam >= 1.0:
-        if double and J.shape[0] > 0 and not (timed and _now() + DOUBLING_AHEAD * cost > t_end):
+        if double and J.shape[0] > 0 and not (timed and _now() + DOUBLING_AHEAD * clock[0] + clock[1] > t_end):
             doubling = step_doubling(z, y1, J, load_unit, flow, asm, flow_fine, asm_fine)
         return (z, y1, J, REACHED, last_status, its_max, lam, load_steps, iterations, last_its, last_res,
                 last_full, doubling)

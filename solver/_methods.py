@@ -89,7 +89,7 @@ METHODS: dict[str, type[Method]] = {m.name: m for m in (GMSM, GSM, BoundedGN)}
 
 def iterate(method: Method, system: System, z0: np.ndarray, tol: float, max_iter: int,
             bounds: tuple[np.ndarray, np.ndarray] | None = None, t_end: float = math.inf,
-            min_damping: float = MIN_DAMPING) -> IterationResult:
+            min_damping: float = MIN_DAMPING, clock: np.ndarray | None = None) -> IterationResult:
     """Damped (Gauss-)Newton iteration until ``max|G| <= tol``.
 
     Parameters
@@ -105,6 +105,9 @@ def iterate(method: Method, system: System, z0: np.ndarray, tol: float, max_iter
         ``time.perf_counter()`` value after which the iteration stops.
     min_damping : float
         Smallest step fraction the line search tries before giving up.
+    clock : ndarray, shape (2,), optional
+        The solve's longest evaluation and correction times so far, updated in place
+        (:func:`solver._newton.run_iteration`); a fresh one by default.
     """
     n = system.asm[16][1].shape[0] + (1 if system.border[0] else 0)  # (the band layout's order, plus the border)
     if z0.shape != (n,):
@@ -114,7 +117,8 @@ def iterate(method: Method, system: System, z0: np.ndarray, tol: float, max_iter
     y, status, its, res, full, J, y1_start, y1 = run_iteration(
         np.ascontiguousarray(z0, dtype=float), CORRECTIONS[method.correction], SEARCHES[method.line_search],
         system.angle_mask, float(tol), int(max_iter), bounds[0], bounds[1], float(min_damping), float(t_end),
-        system.flow, system.asm, system.load_base, system.load_dir, system.border)
+        system.flow, system.asm, system.load_base, system.load_dir, system.border,
+        np.zeros(2) if clock is None else clock)
     message = STATUS_MESSAGES[status].format(max_iter=max_iter)
     return IterationResult(y, status in (CONVERGED, ROUNDING), int(its), float(res), message,
                            bool(full) and status != MAX_ITER, J if J.size else None, (y1_start, y1))

@@ -234,8 +234,15 @@ def _merit(G) -> float:  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_damping, t_end, flow, asm,
-                  load_base, load_dir, border):  # pragma: no cover - compiled
+                  load_base, load_dir, border, clock):  # pragma: no cover - compiled
     """Damped iteration from ``y0`` until ``max|G| <= tol`` (see the module docstring).
+
+    Parameters
+    ----------
+    clock : ndarray, shape (2,)
+        Under a time limit (``t_end`` finite), the longest evaluation with its Jacobian and the longest
+        correction seen so far (s), updated in place: the calls of one solve share it, so a call's first
+        clock check already knows what a correction costs (a large band's LU takes several evaluations).
 
     Returns
     -------
@@ -260,25 +267,25 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
     y1_start = y1
     if not ok:
         return y, OVERFLOW, 0, np.inf, False, J, y1_start, y1
-    cost = -1.0  # s per evaluation with its Jacobian (the first one's); the clock checks look that far ahead
-    ccost = 0.0  # s per correction (the longest so far: least squares and BVLS cost far more than a Newton step)
+    # the clock checks look ahead by clock[0] (s per evaluation with its Jacobian) and clock[1] (s per
+    # correction), the longest seen in this call or an earlier one of the same solve
     t_corr = 0.0
+    if timed:
+        clock[0] = max(clock[0], _now() - t_start)
     for it in range(1, max_iter + 1):
         res = maxabs(G)
         if res <= tol:
             return y, CONVERGED, it - 1, res, full, J, y1_start, y1
         if timed:
             now = _now()
-            if cost < 0.0:
-                cost = now - t_start
-            # a correction (measured once done; at first taken as an evaluation's cost) and the evaluations
-            # that follow it
-            if now + (TIME_AHEAD_QUAD if search == 1 else TIME_AHEAD) * cost + ccost > t_end:
+            # a correction (at first taken as an evaluation's cost, in TIME_AHEAD) and the evaluations that
+            # follow it
+            if now + (TIME_AHEAD_QUAD if search == 1 else TIME_AHEAD) * clock[0] + clock[1] > t_end:
                 return y, TIME_LIMIT, it - 1, res, False, J, y1_start, y1
             t_corr = now
         dy, usable = _correction(kind, J, G, y, lb, ub, asm[16], t_end)
         if timed:
-            ccost = max(ccost, _now() - t_corr)
+            clock[1] = max(clock[1], _now() - t_corr)
         if not usable:
             return y, SINGULAR, it - 1, res, False, J, y1_start, y1
         big = maxabs_masked(dy, angle_mask)
@@ -320,7 +327,7 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
         if beta == 0.0:
             b = 1.0
             while b >= min_damping:
-                if b < 1.0 and timed and _now() + cost > t_end:  # (an evaluation of a large model takes long)
+                if b < 1.0 and timed and _now() + clock[0] > t_end:  # (an evaluation of a large model takes long)
                     return y, TIME_LIMIT, it, res, False, J, y1_start, y1
                 Gn, Jn, okn, y1n = evaluate(y + b * dy, jm, flow, asm, load_base, load_dir, border)
                 if okn and _merit(Gn) <= f0 + ARMIJO * b * slope:

@@ -46,7 +46,7 @@ from ._jit import compiled_marker
 from ._kernel import INTEGRATORS
 from ._methods import METHODS, MIN_DAMPING, IterationResult, Method, iterate, unbounded
 from ._model import Model, build_model, check_load_values, reissner_name, reissner_strain
-from ._newton import CORRECTIONS, MAX_ITER, SEARCHES, STATUS_MESSAGES
+from ._newton import CORRECTIONS, MAX_ITER, SEARCHES, STATUS_MESSAGES, TIME_AHEAD, TIME_LIMIT
 from ._output import build_result
 from ._result import Result
 from ._shooting import (
@@ -54,6 +54,7 @@ from ._shooting import (
     MAX_STEPS,
     Discretization,
     Problem,
+    band_width,
     problem_for,
     solve_factored,
     step_doubling,
@@ -76,6 +77,7 @@ WRAP_UP = 0.4  # s of a time limit kept for what follows the iterations (at most
 STAGE_AHEAD = 3.0  # evaluations' time a stage after the continuation (refinement, estimate, stability) needs
 MAX_TOTAL_STEPS = 200_000  # RK steps of one flow evaluation over all links (segments x steps), at most (one
 #                            evaluation then takes well under a second, so the time limit holds within ~1 s)
+FILL_RATE = 1e9  # B/s: a first evaluation's Jacobian storage (fresh pages) is filled at least this fast
 SHEAR_SWITCH = 0.5        # auto: axial strain / shear on where their estimated deflection > SHEAR_SWITCH * tol
 MAX_VERIFIED_STEPS = MAX_STEPS // 2  # error-controlled grids stay below the cap so that step doubling doubles
 
@@ -233,16 +235,28 @@ class _Runner:
         self.iterations = 0
         self.load_steps = 0
         self.max_iter = model.spec.solver.max_iterations
-        self.eval_cost = 0.0  # s per evaluation of the largest problem so far (measured on the compiled calls)
+        # s per evaluation with its Jacobian and per correction (factorization), the longest so far: the
+        # compiled calls measure them under a time limit (solver._newton.run_iteration)
+        self.clock = np.zeros(2)
 
-    def _timed(self, prob: Problem, started: float, evaluations: int) -> None:
-        """Record the time per evaluation of a compiled call that did ``evaluations`` of ``prob``."""
-        self.eval_cost = max(self.eval_cost, (time.perf_counter() - started) / max(evaluations, 1))
+    def seed_clock(self, prob: Problem) -> None:
+        """Under a time limit, take an evaluation and a correction of ``prob`` to cost at least the time to fill
+        its Jacobian's storage (:data:`FILL_RATE`): the compiled calls measure them only after the first one,
+        and a first evaluation of a large band (1.4 GB for 25,850 unknowns) takes over a second."""
+        if self.t_end < math.inf:
+            width = band_width(prob.band) if prob.band[0] else prob.n
+            fill = 8.0 * prob.n * width / FILL_RATE
+            self.clock[0] = max(self.clock[0], fill)
+            self.clock[1] = max(self.clock[1], fill)
+
+    def ahead(self, evaluations: float) -> bool:
+        """Whether ``evaluations`` evaluations and a correction still fit before the time limit."""
+        return time.perf_counter() + evaluations * self.clock[0] + self.clock[1] <= self.t_end
 
     def in_time(self, r: IterationResult, what: str, evaluations: float = STAGE_AHEAD) -> IterationResult:
-        """``r``, or where a converged ``r``'s next stage (``what``, about ``evaluations`` evaluations of
-        :attr:`eval_cost` each) does not fit before the time limit, a failed copy that says so."""
-        if not r.converged or time.perf_counter() + evaluations * self.eval_cost <= self.t_end:
+        """``r``, or where a converged ``r``'s next stage (``what``, about ``evaluations`` evaluations and
+        a correction, :attr:`clock`) does not fit before the time limit, a failed copy that says so."""
+        if not r.converged or self.ahead(evaluations):
             return r
         return IterationResult(r.z, False, r.iterations, r.residual, f"time limit reached before {what} (the "
                                f"equations were met to residual {r.residual:.1e})", False, r.jac, r.ends)
@@ -261,10 +275,14 @@ class _Runner:
         self._check_size(prob)
         if bounds is None and self.method.correction == "bounded":
             bounds = _bounds(prob, prob.initial_guess())
-        t = time.perf_counter()
+        self.seed_clock(prob)
+        if not self.ahead(1.0):  # (not even an evaluation with its Jacobian and a correction fit: the residual only)
+            G, _, _ = prob.residual_jacobian(z0, lam, self.loads, jacobian=False)
+            res = float(np.max(np.abs(G), initial=0.0))
+            return IterationResult(z0, False, 0, res if math.isfinite(res) else math.inf,
+                                   STATUS_MESSAGES[TIME_LIMIT], False, None, None)
         r = iterate(self.method, prob.system(lam, base=self.load_unit), z0, res_tol or _residual_tol(self.tol),
-                    max_iter, bounds, self.t_end, min_damping)
-        self._timed(prob, t, r.iterations + 1)
+                    max_iter, bounds, self.t_end, min_damping, self.clock)
         self.iterations += r.iterations
         if r.ends is not None:  # the branch checks look at these end states again
             prob.remember(z0, r.ends[0])
@@ -292,10 +310,16 @@ class _Runner:
         start = self.newton(prob, prob.initial_guess(), 0.0, self.max_iter)
         if not start.converged or start.jac is None:
             return (start.z if start.converged else prob.initial_guess()), None
+        if not self.ahead(TIME_AHEAD):  # (the tangent is another factorization; the continuation would stop anyway)
+            return start.z, None
+        started = time.perf_counter()
         try:
             return start.z, prob.solve_jacobian(start.jac, rhs)
         except np.linalg.LinAlgError:
             return start.z, None
+        finally:
+            if self.t_end < math.inf:
+                self.clock[1] = max(self.clock[1], time.perf_counter() - started)
 
     def continuation(self, prob: Problem, rho_max: float, allow: bool, estimate: bool = False
                      ) -> tuple[IterationResult, _Doubling | None]:
@@ -305,6 +329,7 @@ class _Runner:
 
         The start is :meth:`zero_state`."""
         self._check_size(prob)
+        self.seed_clock(prob)
         z, t = self.zero_state(prob)
         rhs = self._load_rhs(prob)
         y1 = prob.end_states(z)
@@ -315,13 +340,11 @@ class _Runner:
         dlam = 1.0 if rho_max <= DIRECT_RATE else (DIRECT_RATE / rho_max) ** 2
         res_tol = _residual_tol(self.tol)
         fine = prob.doubled() if estimate else None
-        started = time.perf_counter()
         (zr, y1r, J, outcome, status, its_max, lam, steps, iterations, last_its, res, full, dbl) = run_continuation(
             z, y1, z if t is None else t, t is not None, bool(allow), dlam, CORRECTIONS[self.method.correction],
             SEARCHES[self.method.line_search], prob.angle_mask, res_tol, int(self.max_iter), lb, ub, MIN_DAMPING,
             float(self.t_end), prob._flow_args, prob._asm_args, self.load_unit, rhs, prob.n > DENSE_LIMIT,
-            fine is not None, (fine or prob)._flow_args, (fine or prob)._asm_args)
-        self._timed(prob, started, int(iterations) + int(steps) + 1)
+            fine is not None, (fine or prob)._flow_args, (fine or prob)._asm_args, self.clock)
         self.iterations += int(iterations)
         self.load_steps += int(steps)
         prob.remember(zr, y1r)

@@ -270,7 +270,8 @@ def test_quadratic_line_search_never_increases_merit(pid, k):
     for max_iter in range(1, 41):
         y, status, its, res, full, J, _, _ = run_iteration(
             z0, CORRECTIONS[meth.correction], SEARCHES[meth.line_search], s.angle_mask, tol, max_iter,
-            np.full(n, -INF), np.full(n, INF), 2.0**-14, INF, s.flow, s.asm, s.load_base, s.load_dir, s.border)
+            np.full(n, -INF), np.full(n, INF), 2.0**-14, INF, s.flow, s.asm, s.load_base, s.load_dir, s.border,
+            np.zeros(2))
         merits.append(merit(y))
         if res <= tol:
             break

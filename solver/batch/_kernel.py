@@ -84,6 +84,7 @@ def solve_cases(z0, J0, b_prev0, loads, kind, search, angle_mask, res_tol, tol, 
     J = J0
     b_prev = b_prev0.copy()
     rhs = np.zeros(n)
+    clock = np.zeros(2)  # (untimed: the batch has no time limit per case)
     for c in range(nc):
         b = loads[c]
         start = z
@@ -97,7 +98,7 @@ def solve_cases(z0, J0, b_prev0, loads, kind, search, angle_mask, res_tol, tol, 
             except Exception:  # noqa: BLE001 - a singular previous Jacobian: start from the previous state
                 start = z
         y, st, its, res, _, Jc, _, y1 = run_iteration(start, kind, search, angle_mask, res_tol, max_iter, lb, ub,
-                                                      MIN_DAMPING, np.inf, flow, asm, b, no_dir, border)
+                                                      MIN_DAMPING, np.inf, flow, asm, b, no_dir, border, clock)
         iterations[c] = its
         if not (st == CONVERGED or st == ROUNDING) or Jc.size == 0:
             continue
@@ -111,7 +112,7 @@ def solve_cases(z0, J0, b_prev0, loads, kind, search, angle_mask, res_tol, tol, 
         if not resf <= res_tol:
             yf, stf, itf, resf2, _, _, _, y1f = run_iteration(zf, kind, search, angle_mask, res_tol, max_iter, lb, ub,
                                                               MIN_DAMPING, np.inf, flow_fine, asm_fine, b, no_dir,
-                                                              border)
+                                                              border, clock)
             iterations[c] += itf
             if not (stf == CONVERGED or stf == ROUNDING):
                 continue
