@@ -161,7 +161,13 @@ class InitialVelocity(SpecModel):
 
 
 class Damping(SpecModel):
-    """Mass-proportional damping of the thesis' Eq. 3.8: a force ``-sigma rho A v`` per length (and moment
-    ``-sigma rho I omega``), ``mass`` = sigma in 1/s."""
+    """Rayleigh damping ``C = mass M + stiffness K``.
+
+    ``mass`` (1/s) is the thesis' Eq. 3.8: a force ``-sigma rho A v`` per length (and moment
+    ``-sigma rho I omega``).  ``stiffness`` (s) is Kelvin-Voigt damping of the links' strains: the bending
+    moment is ``EI (kappa + stiffness kappa_t)`` (and the axial and shear forces of extensible and Reissner
+    links alike), so that a mode of angular frequency ``omega`` has the damping ratio
+    ``mass / (2 omega) + stiffness omega / 2``."""
 
     mass: Annotated[float, Field(ge=0, le=1e6)] = 0.0
+    stiffness: Annotated[float, Field(ge=0, le=1e3)] = 0.0

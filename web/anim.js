@@ -18,6 +18,7 @@ const ENERGY_SERIES = [
   ["strain", "strain", "#2ca02c", (e) => e.strain ?? 0],
   ["gravity", "gravity potential", "#8c564b", (e) => e.gravity ?? 0],
   ["work", "work done", "#ff7f0e", (e) => (e.work_loads ?? 0) + (e.work_prescribed ?? 0)],
+  ["dissipated", "dissipated by damping", "#9467bd", (e) => e.dissipated ?? 0],
   ["balance", "balance error", "#d62728", (e) => e.balance_error ?? 0],
 ];
 

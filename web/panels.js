@@ -581,6 +581,9 @@ function dynamicsRows(f, store, u) {
       { placeholder: "0.005 (default)" }));
   }
   rows.push(f.number("mass damping", "dynamics.damping.mass", dyn.damping?.mass, "1/s", setIn(["damping", "mass"]), { placeholder: "0", also: ["dynamics.damping"] }));
+  // Rayleigh: a mode of angular frequency ω gets the damping ratio mass / 2ω + stiffness ω / 2
+  rows.push(f.number("stiffness damping", "dynamics.damping.stiffness", dyn.damping?.stiffness, "s",
+    setIn(["damping", "stiffness"]), { placeholder: "0", also: ["dynamics.damping"] }));
   rows.push(f.check("rotary inertia ρI of the sections", "dynamics.rotary_inertia", dyn.rotary_inertia !== false,
     (s, v) => setIn(["rotary_inertia"])(s, v ? null : false)));
   rows.push(...initialVelocityRows(f, store, u, setIn));

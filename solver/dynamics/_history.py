@@ -12,10 +12,12 @@ import numpy as np
 __all__ = ["Frame", "History", "ENERGY_FIELDS"]
 
 ENERGY_FIELDS = ("kinetic_x", "kinetic_y", "kinetic_rotation", "kinetic_masses", "strain", "gravity",
-                 "work_loads", "work_prescribed", "balance_error")
+                 "work_loads", "work_prescribed", "dissipated", "balance_error")
 """Energies of a frame (J): kinetic energy of the links' x and y motion and rotation and of the point masses,
 strain energy (bending, axial, shear), the potential of gravity, the work done since ``t = 0`` by the loads
-and by the prescribed motions, and ``balance_error = (T + U + V) - (T + U + V)(0) - work``."""
+and by the prescribed motions, the energy dissipated by Rayleigh damping (``dynamics.damping``; the
+numerical damping of ``sigma`` is not in it), and
+``balance_error = (T + U + V) - (T + U + V)(0) - work + dissipated``."""
 
 
 @dataclass

@@ -23,6 +23,12 @@ massless exact beams): it conserves energy under the average acceleration rule, 
 converge with the square of the node spacing.  (Newmark at the Runge-Kutta stage values instead, as a
 first version did, has spurious growing modes once the time step resolves them.)
 
+Stiffness-proportional (Kelvin-Voigt) damping ``c`` splits a stage's moment and forces into elastic parts and
+``c`` times their rates, ``m = m_el + c m_el_t``; with the trapezoidal rate ``m_el_t = (2/dt) (m_el - m_el_k) -
+m_el_t_k`` of the same stage at the last step, the strains follow ``m_el = qf m + om`` (``qf = 1 / (1 + 2c/dt)``,
+``om`` from the stage's history; ``N`` and ``V`` alike): ``psi' = eta' + (L/EI) m_el``, ``e = 1 + ca N_el``,
+``g = cg V_el``.
+
 Between the nodes the segment integrates with the static solver's Runge-Kutta tableaux
 (:data:`solver._kernel.INTEGRATORS`), with the variational equations ``S' = J S`` for the exact Jacobian
 ``S = d y(end) / d y(start)`` (6 x 6), and two accumulated integrals: the strain energy and the potential
@@ -44,37 +50,48 @@ HIST_COLS = 6  # beta_x, beta_y, beta_psi and the position x, y, psi at step k, 
 
 @njit(cache=True, nogil=True)
 def _rhs(p: float, m: float, x: float, y: float, h: float, v: float, a0: float, kk: float, ell: float,
-         ca: float, cg: float, px: float, py: float, f: np.ndarray, J: np.ndarray, sens: bool
-         ) -> tuple[float, float]:  # pragma: no cover - compiled
+         ca: float, cg: float, px: float, py: float, qf: float, om: float, on: float, ov: float, el: np.ndarray,
+         f: np.ndarray, J: np.ndarray, sens: bool) -> tuple[float, float]:  # pragma: no cover - compiled
     """The static right-hand side ``f`` (6,) at one stage, its Jacobian ``J`` (6, 6) when ``sens``, and the
-    densities of the strain energy and of the dead load's potential."""
+    densities of the strain energy and of the dead load's potential.
+
+    With Kelvin-Voigt damping the strains follow the elastic parts ``el = (m, N, V)_el = qf (m, N, V) + (om,
+    on, ov)`` (written to ``el``) of the moment and forces; ``qf = 1`` and zero offsets are the static beam."""
     c = math.cos(p)
     s = math.sin(p)
     nn = h * c + v * s
     vq = v * c - h * s
-    e = 1.0 + ca * nn
-    g = cg * vq
+    me = qf * m + om
+    ne = qf * nn + on
+    ve = qf * vq + ov
+    el[0] = me
+    el[1] = ne
+    el[2] = ve
+    e = 1.0 + ca * ne
+    g = cg * ve
     xp = ell * (e * c - g * s)
     yp = ell * (e * s + g * c)
-    f[0] = a0 + kk * m
+    f[0] = a0 + kk * me
     f[1] = h * yp - v * xp
     f[2] = xp
     f[3] = yp
     f[4] = -ell * px
     f[5] = -ell * py
-    energy = 0.5 * (kk * m * m + ell * (ca * nn * nn + cg * vq * vq))
+    energy = 0.5 * (kk * me * me + ell * (ca * ne * ne + cg * ve * ve))
     potential = -ell * (px * x + py * y)
     if sens:
         for i in range(N_STATE):
             for j in range(N_STATE):
                 J[i, j] = 0.0
+        ca = ca * qf  # (the strains' derivatives: the elastic parts vary as qf times the totals)
+        cg = cg * qf
         j20 = ell * (ca * vq * c - e * s + cg * nn * s - g * c)  # d x' / d psi
         j30 = ell * (ca * vq * s + e * c - cg * nn * c - g * s)  # d y' / d psi
         j2h = ell * (ca * c * c + cg * s * s)
         j3h = ell * (ca - cg) * c * s
         j2v = j3h
         j3v = ell * (ca * s * s + cg * c * c)
-        J[0, 1] = kk
+        J[0, 1] = kk * qf
         J[1, 0] = h * j30 - v * j20
         J[1, 4] = yp + h * j3h - v * j2h
         J[1, 5] = -xp + h * j3v - v * j2v
@@ -106,7 +123,7 @@ def _jump(y: np.ndarray, S: np.ndarray, c_t: float, c_r: float, alpha: float, be
 @njit(cache=True, nogil=True)
 def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.ndarray, beta: np.ndarray,
                  wnode: np.ndarray, inert: np.ndarray, nsteps: np.ndarray, A: np.ndarray, b: np.ndarray,
-                 alpha: float, sens: bool, record: bool
+                 alpha: float, sens: bool, record: bool, qf: float, damp: np.ndarray, stages: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
     """Integrate every segment of a time step.
 
@@ -136,6 +153,13 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
         ``beta = 0`` is the static beam.
     sens, record : bool
         Whether to integrate the sensitivities, and to record the node states.
+    qf : float
+        Kelvin-Voigt damping: the elastic parts of the moment and forces are ``qf`` times the totals plus
+        ``damp`` (1 without damping).
+    damp : ndarray, shape (K, nmax, s, 3) or (0, 1, 1, 3)
+        The offsets ``(om, on, ov)`` of the elastic parts at every stage (none: zero).
+    stages : ndarray, shape (K, nmax, s, 3) or (0, 1, 1, 3)
+        Filled with the elastic parts ``(m, N, V)`` at every stage, when given.
 
     Returns
     -------
@@ -164,6 +188,9 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
     SS = np.empty((N_STATE, N_STATE))
     f = np.empty(N_STATE)
     J = np.zeros((N_STATE, N_STATE))
+    el = np.empty(3)
+    damped = damp.shape[0] > 0
+    keep = stages.shape[0] > 0
     y = np.empty(N_STATE)
     S = np.empty((N_STATE, N_STATE))
     for k in range(K):
@@ -190,8 +217,15 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
                     for q in range(st):
                         acc += hstep * A[st, q] * kf[q, i]
                     Y[i] = acc
+                if damped:
+                    om, on, ov = damp[k, j, st, 0], damp[k, j, st, 1], damp[k, j, st, 2]
+                else:
+                    om = on = ov = 0.0
                 en, pot = _rhs(Y[0], Y[1], Y[2], Y[3], Y[4], Y[5], aux[k, j, st, 0], flex * aux[k, j, st, 1], ell,
-                               ca, cg, pload[k, j, st, 0], pload[k, j, st, 1], f, J, sens)
+                               ca, cg, pload[k, j, st, 0], pload[k, j, st, 1], qf, om, on, ov, el, f, J, sens)
+                if keep:
+                    for q in range(3):
+                        stages[k, j, st, q] = el[q]
                 ke[st, 0] = en
                 ke[st, 1] = pot
                 for i in range(N_STATE):

@@ -38,9 +38,11 @@ from ._kernel import HIST_COLS, N_STATE, flow_dynamic
 
 _GETRF, _GETRS = scipy.linalg.get_lapack_funcs(("getrf", "getrs"), dtype=np.float64)
 
-__all__ = ["DynamicProblem", "JointMass", "DENSE_MAX"]
+__all__ = ["DynamicProblem", "JointMass", "DENSE_MAX", "NO_STAGES", "UNDAMPED"]
 
 DENSE_MAX = 400  # unknowns at most for the dense factorization
+NO_STAGES = np.zeros((0, 1, 1, 3))  # no Kelvin-Voigt offsets / no stage record (flow_dynamic's damp, stages)
+UNDAMPED = (1.0, NO_STAGES)  # the Kelvin-Voigt terms (qf, damp) of a flow without stiffness damping
 
 
 @dataclass(frozen=True)
@@ -131,12 +133,13 @@ def _mass_loads(z, y1, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_lin
 
 @njit(cache=True, nogil=True)
 def chord_iterations(z, G, res, y1, nodes, integrals, lu, piv, max_iter, contraction, tol, flow, beta, alpha, w,
-                     mass, res_args):  # pragma: no cover - compiled
+                     mass, res_args, qf, damp):  # pragma: no cover - compiled
     """Chord iterations ``z <- z - J_old^-1 G(z)`` with a kept factorization (``lu``, ``piv``), each accepted
     only when it shrinks ``max|G|`` by ``contraction``; stops at ``max|G| <= tol (1 + max|y1|)``.
 
     ``flow`` is :meth:`DynamicProblem.flow`'s fixed arguments ``(par, seg_col, aux, pload, wnode, inert, nsteps,
-    A, b)``, ``mass`` the point masses' ``(mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)``.
+    A, b)``, ``mass`` the point masses' ``(mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)``,
+    ``qf, damp`` the Kelvin-Voigt terms of :func:`solver.dynamics._kernel.flow_dynamic`.
 
     Returns ``(z, G, res, tol_z, y1, nodes, integrals, iterations, converged)`` of the last accepted point
     (the start's when none was)."""
@@ -146,6 +149,7 @@ def chord_iterations(z, G, res, y1, nodes, integrals, lu, piv, max_iter, contrac
     tol_z = tol * (1.0 + np.max(np.abs(y1)))
     its = 0
     starts = np.empty((K, 6))
+    no_stages = np.zeros((0, 1, 1, 3))  # (a global array would be read-only in here)
     for _ in range(max_iter):
         dz = _lu_solve(lu, piv, G)
         if not np.all(np.isfinite(dz)):
@@ -155,7 +159,7 @@ def chord_iterations(z, G, res, y1, nodes, integrals, lu, piv, max_iter, contrac
             for d in range(6):
                 starts[k, d] = trial[seg_col[k] + d]
         y1_t, _, nodes_t, int_t, ok = flow_dynamic(par, starts, aux, pload, beta, wnode, inert, nsteps, A, b,
-                                                   alpha, False, True)
+                                                   alpha, False, True, qf, damp, no_stages)
         its += 1
         if not np.all(ok):
             break
@@ -276,17 +280,39 @@ class DynamicProblem:
         """Zeros of the nodes' Newmark data (K, nmax + 1, 6)."""
         return np.zeros((self.K, self.aux.shape[1] + 1, HIST_COLS))
 
-    def flow(self, z: np.ndarray, beta: np.ndarray, alpha: float, sens: bool = True, record: bool = False
+    def flow(self, z: np.ndarray, beta: np.ndarray, alpha: float, sens: bool = True, record: bool = False,
+             kv: tuple[float, np.ndarray] = UNDAMPED, stages: np.ndarray = NO_STAGES
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:func:`solver.dynamics._kernel.flow_dynamic` from the unknowns ``z``: ``(y1, S, nodes,
-        integrals, ok)``."""
+        integrals, ok)``; ``kv = (qf, damp)`` its Kelvin-Voigt terms, ``stages`` (K, nmax, s, 3) filled with
+        the elastic moment and forces at every stage when given."""
         tab = self.tableau
         return flow_dynamic(self.par, np.ascontiguousarray(self.starts(z)), self.aux, self.pload, beta, self.wnode,
-                            self.inert, self.nsteps, tab.A, tab.b, float(alpha), sens, record)
+                            self.inert, self.nsteps, tab.A, tab.b, float(alpha), sens, record, float(kv[0]), kv[1],
+                            stages)
+
+    def stage_shape(self) -> tuple[int, int, int, int]:
+        """Shape of the stage arrays of :meth:`flow` (``kv``'s offsets, ``stages``)."""
+        return (self.K, self.aux.shape[1], len(self.tableau.b), 3)
+
+    def stage_weights(self) -> np.ndarray:
+        """Quadrature weights (K, nmax, s, 3) that turn the stages' elastic ``(m, N, V)`` times their increments
+        into strain work (scaled): the Runge-Kutta weights ``du / n b`` times the compliances ``L/EI``, ``L/EA``,
+        ``L/(kappa G A)`` (zero at unused steps)."""
+        tab = self.tableau
+        out = np.zeros(self.stage_shape())
+        for k in range(self.K):
+            n = int(self.nsteps[k])
+            hb = (self.par[k, 4] / n) * np.asarray(tab.b)[None, :]  # (1, s)
+            ell = self.par[k, 0]
+            out[k, :n, :, 0] = hb * self.par[k, 1] * self.aux[k, :n, :, 1]
+            out[k, :n, :, 1] = hb * ell * self.par[k, 5]
+            out[k, :n, :, 2] = hb * ell * self.par[k, 6]
+        return out
 
     def chord(self, z: np.ndarray, G: np.ndarray, res: float, rec: tuple, lu: Any, beta: np.ndarray, alpha: float,
               w: np.ndarray, mass_beta: np.ndarray, mass_load: np.ndarray, tol: float, max_iter: int,
-              contraction: float) -> tuple | None:
+              contraction: float, kv: tuple[float, np.ndarray] = UNDAMPED) -> tuple | None:
         """:func:`chord_iterations` from ``z`` (residual ``G``, ``max|G| = res``, recorded flow ``rec``) with a
         dense factorization of :meth:`factor` (None for a sparse one: the caller iterates)."""
         if not isinstance(lu, tuple):
@@ -303,7 +329,7 @@ class DynamicProblem:
                 np.ascontiguousarray(mass_load, dtype=float).reshape(-1, 2), *self._mass_args)
         return chord_iterations(z, G, float(res), rec[0], rec[1], rec[2], lu[0], lu[1], int(max_iter),
                                 float(contraction), float(tol), self._flow_args, beta, float(alpha),
-                                np.ascontiguousarray(w, dtype=float), mass, self._res_args)
+                                np.ascontiguousarray(w, dtype=float), mass, self._res_args, float(kv[0]), kv[1])
 
     def joint_position(self, z: np.ndarray, y1: np.ndarray, jm: JointMass) -> np.ndarray:
         """Position (2,) of a point mass's joint."""

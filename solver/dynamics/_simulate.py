@@ -27,7 +27,7 @@ from .._spec_dynamic import MAX_TIME_STEPS, TimeFunction
 from .._threads import small_system_threads
 from ._history import ENERGY_FIELDS, Frame, History
 from ._newmark import NewmarkStep
-from ._problem import DynamicProblem, JointMass
+from ._problem import NO_STAGES, UNDAMPED, DynamicProblem, JointMass
 
 __all__ = ["simulate", "iter_simulation", "warm_up_dynamics", "DEFAULT_SEGMENTS", "DEFAULT_STEPS", "DEFAULT_INTEGRATOR"]
 
@@ -66,6 +66,7 @@ class _Setup:
     mass_weight: np.ndarray              # (masses, 2) weight of the point masses (scaled)
     models: dict[str, str]
     chord: tuple[float, Any] | None = None  # (alpha, LU) of the last full Newton iteration
+    stage_weights: np.ndarray = field(default_factory=lambda: NO_STAGES)  # dyn.stage_weights() (stiffness damping)
 
 
 def _twin(spec: Spec) -> tuple[dict[str, Any], int, list[tuple[str, int]]]:
@@ -191,7 +192,9 @@ def _setup(spec: Spec) -> _Setup:
     z0 = _initial_unknowns(spec, twin, model, static, dyn)
     models = {ln.id: (model.links[ln.index].model if any(ln.strain) else "elastica")
               + (", rotational inertia" if spec.dynamics.rotary_inertia else "") for ln in model.links}
-    return _Setup(spec, model, static, dyn, functions, base, force_slots, prescribed_ends, z0, mass_weight, models)
+    weights = dyn.stage_weights() if spec.dynamics is not None and spec.dynamics.damping.stiffness > 0 else NO_STAGES
+    return _Setup(spec, model, static, dyn, functions, base, force_slots, prescribed_ends, z0, mass_weight, models,
+                  stage_weights=weights)
 
 
 def _initial_unknowns(spec: Spec, twin: dict[str, Any], model: Model, static: Problem, dyn: DynamicProblem
@@ -245,7 +248,7 @@ def _loads_at(st: _Setup, t: float) -> np.ndarray:
 
 
 def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.ndarray, mass_beta: np.ndarray,
-            tol: float) -> tuple[np.ndarray, bool, int, float, tuple | None]:
+            tol: float, kv: tuple[float, np.ndarray] = UNDAMPED) -> tuple[np.ndarray, bool, int, float, tuple | None]:
     """Newton on one time step from ``z``: ``(z, converged, iterations, residual, flow)`` with ``flow`` the
     recorded flow at the answer (``(y1, nodes, integrals)``, None unless converged).
 
@@ -253,13 +256,13 @@ def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.nda
     iteration at the same ``alpha`` is tried first (chord iterations, each a flow and a back substitution),
     as long as every one shrinks the residual by :data:`CHORD_CONTRACTION`; then damped Newton takes over.
     A trial point is evaluated without sensitivities (and with the nodes recorded): when it converges, that
-    is the answer."""
+    is the answer.  ``kv`` are the step's Kelvin-Voigt terms (:meth:`DynamicProblem.flow`)."""
     dyn = st.dyn
 
     def residual(zz: np.ndarray) -> tuple[float, float, tuple | None, np.ndarray | None]:
-        y1, _, nodes, integrals, ok = dyn.flow(zz, beta, alpha, sens=False, record=True)
+        y1, _, nodes, integrals, ok = dyn.flow(zz, beta, alpha, sens=False, record=True, kv=kv)
         if not np.all(ok):
-            return math.inf, math.inf, None, None
+            return math.inf, 0.0, None, None  # (no tolerance: a flow that is not finite never converges)
         G, _ = dyn.residual_jacobian(zz, y1, _NO_S, w, alpha, mass_beta, st.mass_weight, jac=False)
         return float(np.max(np.abs(G))), tol * (1.0 + float(np.max(np.abs(y1)))), (y1, nodes, integrals), G
 
@@ -270,7 +273,7 @@ def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.nda
     cached = st.chord
     if cached is not None and abs(cached[0] - alpha) <= CHORD_ALPHA * alpha and G is not None and rec is not None:
         out = dyn.chord(z, G, res, rec, cached[1], beta, alpha, w, mass_beta, st.mass_weight, tol, CHORD_MAX,
-                        CHORD_CONTRACTION)
+                        CHORD_CONTRACTION, kv)
         if out is not None:  # (the compiled loop: a dense factorization)
             z, G, res, tol_z, y1c, nodes_c, int_c, its, done = out
             rec = (y1c, nodes_c, int_c)
@@ -293,7 +296,7 @@ def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.nda
             if res <= tol_z:
                 return z, True, its, res, rec
     for it in range(its + 1, its + MAX_NEWTON + 1):
-        y1, S, _, _, ok = dyn.flow(z, beta, alpha, sens=True)
+        y1, S, _, _, ok = dyn.flow(z, beta, alpha, sens=True, kv=kv)
         if not np.all(ok):
             return z, False, it, math.inf, None
         G, J = dyn.residual_jacobian(z, y1, S, w, alpha, mass_beta, st.mass_weight)
@@ -303,18 +306,19 @@ def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.nda
             return z, False, it, res, None
         st.chord = (alpha, lu)
         if float(np.max(np.abs(dz))) <= ROUNDING_STEP * (1.0 + float(np.max(np.abs(z)))):
-            return z, True, it, res, rec  # (the correction is at rounding level: as converged as the data allow)
+            # the correction is at rounding level: as converged as the data allow (where its flow was finite)
+            return z, rec is not None, it, res, rec
         b = 1.0
         while b >= MIN_DAMPING:
             trial = z - b * dz
             r_t, tol_t, rec_t, _ = residual(trial)
-            if r_t < res or (b == 1.0 and r_t <= 10 * res and it == 1):
+            if math.isfinite(r_t) and (r_t < res or (b == 1.0 and r_t <= 10 * res and it == 1)):
                 z, res, tol_z, rec = trial, r_t, tol_t, rec_t
                 break
             b *= BACKTRACK
         else:
             # no decrease along the correction: at rounding level when already close to tol
-            return z, res <= ROUNDING_FACTOR * tol_z, it, res, rec
+            return z, res <= ROUNDING_FACTOR * tol_z and rec is not None, it, res, rec
         if res <= tol_z:
             return z, True, it, res, rec
     return z, False, its + MAX_NEWTON, res, None
@@ -406,6 +410,9 @@ class _Motion:
     energy: dict[str, float]
     work_loads: float = 0.0
     work_prescribed: float = 0.0
+    dissipated: float = 0.0  # by Rayleigh damping (J)
+    strain_el: np.ndarray | None = None    # (K, nmax, s, 3) elastic m, N, V at every stage (stiffness damping)
+    strain_rate: np.ndarray | None = None  # their rates
     past: list[tuple[float, np.ndarray]] = field(default_factory=list)  # the last (t, z) before t, newest last
 
 
@@ -424,8 +431,10 @@ def _initial_motion(st: _Setup) -> _Motion:
     pload = dyn.pload
     if st.spec.dynamics is not None and not st.spec.dynamics.preload:
         dyn.pload = np.zeros_like(pload)
+    stiff = st.spec.dynamics is not None and st.spec.dynamics.damping.stiffness > 0
+    stages = np.zeros(dyn.stage_shape()) if stiff else NO_STAGES
     try:
-        y1, _, nodes, integrals, _ = dyn.flow(z, dyn.zero_beta(), 0.0, sens=False, record=True)
+        y1, _, nodes, integrals, _ = dyn.flow(z, dyn.zero_beta(), 0.0, sens=False, record=True, stages=stages)
     finally:
         dyn.pload = pload
     q = _node_state(nodes)
@@ -436,9 +445,11 @@ def _initial_motion(st: _Setup) -> _Motion:
     assert st.spec.dynamics is not None
     sigma = st.spec.dynamics.damping.mass  # (Eq. 3.8's damping force acts from the start: a = F / m - sigma v)
     acc, mass_a = acc - sigma * vel, mass_a - sigma * mass_v
+    # (the initial velocity field is a rigid-body motion: the strains start at rest)
     return _Motion(0.0, z, y1, nodes, q, vel, acc, mass_r, mass_v, mass_a, _loads_at(st, 0.0),
                    {key: _end_values(dyn, z, y1, *key) for key in keys},
-                   _energies(st, integrals, vel, mass_r, mass_v))
+                   _energies(st, integrals, vel, mass_r, mass_v),
+                   strain_el=stages if stiff else None, strain_rate=np.zeros_like(stages) if stiff else None)
 
 
 def _initial_velocities(st: _Setup, q: np.ndarray, mass_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -550,9 +561,10 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     beta = np.concatenate([nm.beta(mo.vel, mo.acc), mo.q], axis=-1)
     w = _loads_at(st, t_new)
     mass_beta = np.concatenate([nm.beta(mo.mass_v, mo.mass_a), mo.mass_r], axis=-1)
-    z, conv, its, res, rec = _newton(st, _predicted(mo, t_new), beta, nm.alpha, w, mass_beta, tol)
+    kv = _kelvin_voigt(st, mo, nm.dt)
+    z, conv, its, res, rec = _newton(st, _predicted(mo, t_new), beta, nm.alpha, w, mass_beta, tol, kv)
     if not conv and mo.past:
-        z, conv, its2, res, rec = _newton(st, mo.z, beta, nm.alpha, w, mass_beta, tol)
+        z, conv, its2, res, rec = _newton(st, mo.z, beta, nm.alpha, w, mass_beta, tol, kv)
         its += its2
     if not conv:
         if depth >= MAX_SPLITS:
@@ -566,9 +578,21 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     assert rec is not None
     y1, nodes, integrals = rec
     q = _node_state(nodes)
-    mo.vel, mo.acc = nm.update(q, mo.q, mo.vel, mo.acc)
+    vel, acc = nm.update(q, mo.q, mo.vel, mo.acc)
     r = np.array([dyn.joint_position(z, y1, jm) for jm in dyn.masses]).reshape(-1, 2)
-    mo.mass_v, mo.mass_a = nm.update(r, mo.mass_r, mo.mass_v, mo.mass_a)
+    mass_v, mass_a = nm.update(r, mo.mass_r, mo.mass_v, mo.mass_a)
+    mo.dissipated += _mass_damping_work(st, sigma, mo, q, vel, r, mass_v)
+    if mo.strain_el is not None and mo.strain_rate is not None:
+        # the stages' elastic moment and forces at t_new (one more flow), their rates, and the damping's work
+        stages = np.zeros(dyn.stage_shape())
+        dyn.flow(z, beta, nm.alpha, sens=False, record=False, kv=kv, stages=stages)
+        g1 = 2.0 / nm.dt
+        rate = g1 * (stages - mo.strain_el) - mo.strain_rate
+        damping = 0.5 * st.spec.dynamics.damping.stiffness * (rate + mo.strain_rate)  # type: ignore[union-attr]
+        mo.dissipated += float(np.sum(st.stage_weights * damping * (stages - mo.strain_el))) * st.model.F_ref \
+            * st.model.L_ref
+        mo.strain_el, mo.strain_rate = stages, rate
+    mo.vel, mo.acc, mo.mass_v, mo.mass_a = vel, acc, mass_v, mass_a
     ends = {key: _end_values(dyn, z, y1, *key) for key in mo.ends}
     scale = st.model.F_ref * st.model.L_ref
     for k, i, e, c in st.force_slots:
@@ -580,6 +604,37 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     mo.t, mo.z, mo.y1, mo.nodes, mo.q, mo.mass_r, mo.w, mo.ends = t_new, z, y1, nodes, q, r, w, ends
     mo.energy = _energies(st, integrals, mo.vel, r, mo.mass_v)
     return True, its, res
+
+
+def _kelvin_voigt(st: _Setup, mo: _Motion, dt: float) -> tuple[float, np.ndarray]:
+    """The Kelvin-Voigt terms ``(qf, damp)`` of a step ``dt`` from ``mo`` (:meth:`DynamicProblem.flow`).
+
+    With the stiffness damping ``c`` (s), a stage's moment is ``m = m_el + c m_el_t`` (and its forces alike),
+    and its elastic part's rate follows the trapezoidal rule ``m_el_t = g (m_el - m_el_k) - m_el_t_k``,
+    ``g = 2 / dt``, so that ``m_el = qf m + qf c (g m_el_k + m_el_t_k)`` with ``qf = 1 / (1 + c g)``.  (The
+    trapezoidal rule is Newmark's velocity update for ``a1 = a2``; it needs no strain acceleration, and the
+    strains start at rest.)"""
+    if mo.strain_el is None or mo.strain_rate is None:
+        return UNDAMPED
+    c = st.spec.dynamics.damping.stiffness  # type: ignore[union-attr]
+    g = 2.0 / dt
+    qf = 1.0 / (1.0 + c * g)
+    return qf, np.ascontiguousarray(qf * c * (g * mo.strain_el + mo.strain_rate))
+
+
+def _mass_damping_work(st: _Setup, sigma: float, mo: _Motion, q: np.ndarray, vel: np.ndarray, r: np.ndarray,
+                       mass_v: np.ndarray) -> float:
+    """The work (J) of Eq. 3.8's damping forces ``sigma m v`` over a step from ``mo`` to the nodes at ``q``
+    with velocities ``vel`` (and the point masses at ``r``, ``mass_v``): trapezoidal in time."""
+    if sigma <= 0.0:
+        return 0.0
+    dyn = st.dyn
+    c = st.static.par[:, 0][:, None] * dyn.wnode  # L w of every node
+    m = np.stack([dyn.inert[:, :1] * c, dyn.inert[:, :1] * c, dyn.inert[:, 1:2] * c], axis=-1)
+    work = float(np.sum(m * 0.5 * (vel + mo.vel) * (q - mo.q)))
+    work += sum(jm.mass * float(0.5 * (mass_v[k] + mo.mass_v[k]) @ (r[k] - mo.mass_r[k]))
+                for k, jm in enumerate(dyn.masses))
+    return sigma * work * st.model.F_ref * st.model.L_ref
 
 
 GROWTH_HINT = 6.0  # segment growth exponent k du above which a failed step's message suggests more segments
@@ -647,7 +702,7 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
     deadline = t_wall + spec.solver.time_limit if spec.solver.time_limit else math.inf
     tol = RESIDUAL_FACTOR * spec.solver.tol
     mo = _initial_motion(st)
-    energy = {**mo.energy, "work_loads": 0.0, "work_prescribed": 0.0, "balance_error": 0.0}
+    energy = {**mo.energy, "work_loads": 0.0, "work_prescribed": 0.0, "dissipated": 0.0, "balance_error": 0.0}
     total0 = _total(mo.energy)
     n_steps = tg.steps
     times = [0.0]
@@ -699,7 +754,8 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
             break
         step += 1
         energy = {**mo.energy, "work_loads": mo.work_loads, "work_prescribed": mo.work_prescribed,
-                  "balance_error": _total(mo.energy) - total0 - mo.work_loads - mo.work_prescribed}
+                  "dissipated": mo.dissipated,
+                  "balance_error": _total(mo.energy) - total0 - mo.work_loads - mo.work_prescribed + mo.dissipated}
         times.append(mo.t)
         for name in ENERGY_FIELDS:
             series[name].append(energy[name])

@@ -52,7 +52,7 @@ def mutate(rng: np.random.Generator, base: dict) -> tuple[dict, list[str]]:
     spec = copy.deepcopy(base)
     done = []
     for _ in range(int(rng.integers(1, 4))):
-        kind = rng.choice(["number", "load", "mass", "time", "newmark", "model", "velocity"])
+        kind = rng.choice(["number", "load", "mass", "time", "newmark", "model", "velocity", "damping"])
         if kind == "number":
             paths = [p for p in _numbers(spec) if "time" not in p]
             path = paths[int(rng.integers(len(paths)))]
@@ -82,6 +82,10 @@ def mutate(rng: np.random.Generator, base: dict) -> tuple[dict, list[str]]:
             spec["dynamics"]["newmark"] = rng.choice([{"sigma": 0.0}, {"sigma": 0.3}, {"a1": 0.5, "a2": 0.4},
                                                       {"a1": 0.6, "a2": 0.7}, {"sigma": -1}])
             done.append(f"newmark {spec['dynamics']['newmark']}")
+        elif kind == "damping":
+            spec["dynamics"]["damping"] = {"mass": float(rng.choice([0.0, 0.5, 50.0])),
+                                           "stiffness": float(rng.choice([0.0, 1e-5, 1e-3, 0.1, 10.0, -1.0, 1e4]))}
+            done.append(f"damping {spec['dynamics']['damping']}")
         elif kind == "velocity":
             joints = [j["id"] for j in spec["joints"]]
             iv = {"vx": float(rng.choice([0.0, 0.1, -3.0, 1e8])), "vy": float(rng.choice([0.0, 0.2, 1e-12])),

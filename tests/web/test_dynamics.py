@@ -216,6 +216,7 @@ def test_dynamic_spec_is_edited_in_the_panels(page, tmp_path):
         ("dynamics.time.output_every", "5"),
         ("dynamics.newmark.sigma", "0"),
         ("dynamics.damping.mass", "0.5"),
+        ("dynamics.damping.stiffness", "0.001"),
     ):
         page.fill(tid(f"prop-{field}"), value)
         page.press(tid(f"prop-{field}"), "Enter")
@@ -228,7 +229,7 @@ def test_dynamic_spec_is_edited_in_the_panels(page, tmp_path):
     page.press(tid("preload-0-Fy"), "Enter")
     assert spec_of(page)["dynamics"] == {
         "time": {"end": 0.2, "step": 0.002, "output_every": 5},
-        "damping": {"mass": 0.5},
+        "damping": {"mass": 0.5, "stiffness": 0.001},
         "rotary_inertia": False,
         "newmark": {"a1": 0.505, "a2": 0.6},
         "preload": [{"joint": "B", "Fy": -0.02}],
