@@ -538,6 +538,9 @@ class Dynamics(_Base):
     preload: Annotated[list[Load], Field(max_length=MAX_LOADS)] = Field(default_factory=list)
     rotary_inertia: bool = True  # the rotational inertia rho I of the links' sections (Eq. 3.9a)
     initial_velocity: InitialVelocity | None = None
+    # the links' mass at the integration nodes: "gregory" (Gregory's quadrature weights, exact for cubics:
+    # frequencies converge with the fourth power of the node spacing) or "trapezoidal" (second order)
+    mass_lumping: Literal["gregory", "trapezoidal"] = "gregory"
 
 
 class Bound(_Base):

@@ -1,7 +1,8 @@
 """Compiled segment flow of a link in motion: the thesis' Eqs. 3.12 after the Newmark substitution.
 
-The link's mass is lumped at the integration step nodes of every segment (trapezoidal weights: half a
-step at a segment's ends); between the nodes the link is the static beam.  On time step ``k + 1`` every
+The link's mass is lumped at the integration step nodes of every segment (Gregory's quadrature weights, or
+the trapezoidal ones: :func:`solver.dynamics._problem.lumping_weights`); between the nodes the link is the
+static beam.  On time step ``k + 1`` every
 node sees its acceleration as a linear function of its own position (Eq. 3.11a, with the mass-proportional
 damping of Eq. 3.8 folded in)::
 
@@ -20,8 +21,9 @@ with ``N = h cos psi + v sin psi``, ``V = v cos psi - h sin psi``, compliances `
 ``cg = 1/(kappa G A)`` (zero: the inextensible elastica), ``mu = rho A`` and ``jr = rho I`` scaled, ``p``
 a dead load per length (self-weight).  The lumped system is a mechanical one (point masses joined by
 massless exact beams): it conserves energy under the average acceleration rule, and its frequencies
-converge with the square of the node spacing.  (Newmark at the Runge-Kutta stage values instead, as a
-first version did, has spurious growing modes once the time step resolves them.)
+converge with the fourth power of the node spacing (Gregory's weights; the trapezoidal ones, the square).
+(Newmark at the Runge-Kutta stage values instead, as a first version did, has spurious growing modes once
+the time step resolves them.)
 
 Stiffness-proportional (Kelvin-Voigt) damping ``c`` splits a stage's moment and forces into elastic parts and
 ``c`` times their rates, ``m = m_el + c m_el_t``; with the trapezoidal rate ``m_el_t = (2/dt) (m_el - m_el_k) -

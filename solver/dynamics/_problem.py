@@ -38,11 +38,32 @@ from ._kernel import HIST_COLS, N_STATE, flow_dynamic
 
 _GETRF, _GETRS = scipy.linalg.get_lapack_funcs(("getrf", "getrs"), dtype=np.float64)
 
-__all__ = ["DynamicProblem", "JointMass", "DENSE_MAX", "NO_STAGES", "UNDAMPED"]
+__all__ = ["DynamicProblem", "JointMass", "DENSE_MAX", "NO_STAGES", "UNDAMPED", "lumping_weights"]
 
 DENSE_MAX = 400  # unknowns at most for the dense factorization
 NO_STAGES = np.zeros((0, 1, 1, 3))  # no Kelvin-Voigt offsets / no stage record (flow_dynamic's damp, stages)
 UNDAMPED = (1.0, NO_STAGES)  # the Kelvin-Voigt terms (qf, damp) of a flow without stiffness damping
+
+
+GREGORY_END = np.array([-1.0 / 8.0, 1.0 / 6.0, -1.0 / 24.0])  # Gregory's end corrections to the trapezoidal weights
+
+
+def lumping_weights(n: int, lumping: str = "gregory") -> np.ndarray:
+    """Weights (n + 1,) of the nodes of ``n`` equal steps (times the step): the link's mass at its nodes.
+
+    ``"trapezoidal"``: 1/2 at the ends, 1 inside; its kinetic energy misses Euler-Maclaurin's end term
+    ``-(h^2/12) [f']``, so the lumped frequencies are ``O(h^2)`` low (the first cantilever mode by ``0.45/N^2``).
+    ``"gregory"``: the trapezoidal weights with Gregory's end corrections ``(-1/8, 1/6, -1/24)`` at both ends
+    (3/8, 7/6, 23/24, 1, ..., 1, 23/24, 7/6, 3/8; Simpson's 1/3, 4/3, 1/3 for two steps and its 3/8 rule for
+    three), exact for cubics: the kinetic energy's quadrature error is ``O(h^4)``, as is that of the static
+    beam between the nodes (the interpolant's energy), so the frequencies converge with ``h^4``.  The weights
+    stay positive: the nodes are still point masses.  One step takes the trapezoidal rule."""
+    w = np.ones(n + 1)
+    w[[0, n]] = 0.5
+    if lumping == "gregory" and n >= 2:
+        w[:3] += GREGORY_END
+        w[n - 2:][::-1] += GREGORY_END
+    return w
 
 
 @dataclass(frozen=True)
@@ -191,7 +212,7 @@ class DynamicProblem:
     """
 
     def __init__(self, model: Model, static: Problem, inert: np.ndarray, masses: list[JointMass],
-                 pload: np.ndarray):
+                 pload: np.ndarray, lumping: str = "gregory"):
         self.model = model
         self.static = static
         nl, nx = static.nl, static.nx
@@ -217,12 +238,11 @@ class DynamicProblem:
         self.inert = np.ascontiguousarray(inert, dtype=float)
         self.masses = masses
         self.pload = np.ascontiguousarray(pload, dtype=float)
-        # the nodes' shares of u: trapezoidal, half a step at the segment's ends
+        # the nodes' shares of u: a quadrature rule's weights over each segment's nodes
         self.wnode = np.zeros((K, self.aux.shape[1] + 1))
         for k in range(K):
             n = int(self.nsteps[k])
-            self.wnode[k, : n + 1] = static.seg_du[k] / n
-            self.wnode[k, [0, n]] *= 0.5
+            self.wnode[k, : n + 1] = static.seg_du[k] / n * lumping_weights(n, lumping)
         self._mass_args: tuple | None = None
         self._flow_args: tuple = ()
         self._tables()

@@ -162,7 +162,7 @@ def _setup(spec: Spec) -> _Setup:
             u = static.seg_u0[k] + (np.arange(n)[:, None] + tab.c[None, :]) * (float(static.seg_du[k]) / n)
             dens = ln.line.density(u)
             p[k, :n, :, 0], p[k, :n, :, 1] = dens.real, dens.imag
-    dyn = DynamicProblem(model, static, inert, masses, p)
+    dyn = DynamicProblem(model, static, inert, masses, p, spec.dynamics.mass_lumping)
     # load values in time
     base = model.load_values.copy()
     functions: dict[int, TimeFunction] = {}

@@ -16,20 +16,22 @@ OMEGA = 2.0
 NODES = 32  # intervals of the lumped mass: 4 segments x 8 steps (the dynamics defaults)
 
 
-def _rod(**velocity: object) -> dict:
+def _rod(lumping: str = "gregory", **velocity: object) -> dict:
     return {"analysis": "dynamic",
             "joints": [{"id": "A", "x": 0, "y": 0, "ground": "fixed", "type": "revolute"}, {"id": "B", "x": L, "y": 0}],
             "links": [{"id": "L1", "start": "A", "end": "B", "section": {"E": E, "b": B, "h": H, "rho": RHO}}],
             "dynamics": {"time": {"end": 1.0, "step": 0.002, "output_every": 50}, "newmark": {"sigma": 0.0},
-                         "initial_velocity": velocity, "rotary_inertia": False},
+                         "initial_velocity": velocity, "rotary_inertia": False, "mass_lumping": lumping},
             "solver": {"time_limit": None, "segments": 4, "steps": 8}}
 
 
-def test_a_spun_pinned_rod_keeps_turning() -> None:
-    hist = simulate(_rod(omega=OMEGA, about="A"))
+@pytest.mark.parametrize("lumping", ["gregory", "trapezoidal"])
+def test_a_spun_pinned_rod_keeps_turning(lumping: str) -> None:
+    hist = simulate(_rod(lumping, omega=OMEGA, about="A"))
     assert hist.completed, hist.message
-    # the trapezoidal lumping of rho A over N intervals: sum m_i r_i^2 = rho A L^3 (1/3 + 1/(6 N^2))
-    ke0 = 0.5 * RHO * B * H * L**3 * OMEGA**2 * (1 / 3 + 1 / (6 * NODES**2))
+    # sum m_i r_i^2 of rho A lumped over N intervals: the trapezoidal rule's rho A L^3 (1/3 + 1/(6 N^2)); Gregory's
+    # weights are exact for r^2, rho A L^3 / 3
+    ke0 = 0.5 * RHO * B * H * L**3 * OMEGA**2 * (1 / 3 + (1 / (6 * NODES**2) if lumping == "trapezoidal" else 0.0))
     e0 = {k: v[0] for k, v in hist.energy.items()}
     assert abs(e0["kinetic_x"] + e0["kinetic_y"] - ke0) < 1e-12 * ke0
     total = hist.energy["kinetic_x"] + hist.energy["kinetic_y"] + hist.energy["strain"]

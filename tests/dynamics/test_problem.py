@@ -15,8 +15,11 @@ from solver.dynamics import _simulate
 
 @pytest.mark.parametrize("name", ["ch4_ex5_fourbar", "ch4_ex4_slider_crank", "ch4_ex2_tip_mass_20g",
                                   "ch4_ex3_spinning_rod_case1"])
-def test_jacobian_matches_central_differences(name):
+@pytest.mark.parametrize("stiffness", [0.0, 1e-3])
+def test_jacobian_matches_central_differences(name, stiffness):
+    # with stiffness damping, the Kelvin-Voigt terms (qf < 1, random stage offsets) are in the Jacobian too
     spec = json.loads((EXAMPLES / f"{name}.json").read_text())
+    spec["dynamics"]["damping"] = {"stiffness": stiffness}
     st = _simulate._setup(load_spec(spec))
     dyn = st.dyn
     rng = np.random.default_rng(3)
@@ -24,9 +27,10 @@ def test_jacobian_matches_central_differences(name):
     nodes = dyn.aux.shape[1] + 1
     beta = np.concatenate([rng.normal(size=(dyn.K, nodes, 3)), rng.normal(size=(dyn.K, nodes, 3))], axis=-1)
     alpha = 50.0
+    kv = (0.7, 1e-3 * rng.normal(size=dyn.stage_shape())) if stiffness else _simulate.UNDAMPED
     w = rng.normal(size=st.base.size)
     mass_beta = rng.normal(size=(len(dyn.masses), 4))
-    y1, S, _, _, ok = dyn.flow(z, beta, alpha)
+    y1, S, _, _, ok = dyn.flow(z, beta, alpha, kv=kv)
     assert np.all(ok)
     G, J = dyn.residual_jacobian(z, y1, S, w, alpha, mass_beta, st.mass_weight)
     J = J if isinstance(J, np.ndarray) else J.toarray()
@@ -37,7 +41,7 @@ def test_jacobian_matches_central_differences(name):
         g = []
         for sgn in (1.0, -1.0):
             zz = z + sgn * eps * d
-            y1s, _, _, _, _ = dyn.flow(zz, beta, alpha, sens=False)
+            y1s, _, _, _, _ = dyn.flow(zz, beta, alpha, sens=False, kv=kv)
             g.append(dyn.residual_jacobian(zz, y1s, S, w, alpha, mass_beta, st.mass_weight, jac=False)[0])
         fd = (g[0] - g[1]) / (2 * eps)
         assert np.max(np.abs(fd - J @ d)) <= 1e-6 * (1.0 + np.max(np.abs(J @ d)))

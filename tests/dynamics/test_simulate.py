@@ -51,22 +51,45 @@ def cantilever(end: float, step: float, *, preload: list | None = None, loads: l
     return spec
 
 
-@pytest.fixture(scope="module")
-def released_cantilever():
+@pytest.mark.parametrize("lumping", ["gregory", "trapezoidal"])
+def test_first_period_is_the_euler_bernoulli_one(lumping):
     # released from a small tip load: mostly the first mode, some of the second
-    return simulate(cantilever(4 * T1, T1 / 100, preload=[{"joint": "B", "Fy": 1e-3}]))
-
-
-def test_first_period_is_the_euler_bernoulli_one(released_cantilever):
-    hist = released_cantilever
+    spec = cantilever(4 * T1, T1 / 100, preload=[{"joint": "B", "Fy": 1e-3}])
+    spec["dynamics"]["mass_lumping"] = lumping
+    hist = simulate(spec)
     assert hist.completed, hist.message
     t, xy = hist.joint_track("B")
     w1 = fitted_frequencies(t, xy[:, 1], [OMEGA1, OMEGA1 * (BETA2 / BETA1) ** 2])[0]
     assert abs(w1 / OMEGA1 - 1) < 1e-3  # the 0.1 %
-    # and the error is what the rule and the lumped mass explain: Newmark's elongation (omega dt)^2 / 12 plus
-    # the mass lumping's 0.5 / N^2 (32 nodes), within a third of it
-    predicted = (OMEGA1 * T1 / 100) ** 2 / 12 + 0.5 / 32**2
-    assert abs((1 - w1 / OMEGA1) - predicted) < 0.35 * predicted
+    # and the error is what the rule and the lumped mass explain: Newmark's elongation (omega dt)^2 / 12 plus,
+    # for the trapezoidal lumping, its 0.5 / N^2 (32 nodes); Gregory's weights leave O(N^-4) (the test's 2 %
+    # of the elongation is 3 / N^2)
+    elongation = (OMEGA1 * T1 / 100) ** 2 / 12
+    if lumping == "trapezoidal":
+        predicted = elongation + 0.5 / 32**2
+        assert abs((1 - w1 / OMEGA1) - predicted) < 0.35 * predicted
+    else:
+        assert abs((1 - w1 / OMEGA1) - elongation) < 0.02 * elongation
+
+
+def test_gregory_lumping_converges_with_the_fourth_power_of_the_node_spacing():
+    # the first cantilever frequency at a short time step (elongation 2e-5, subtracted): the trapezoidal error
+    # falls by 4 from 8 to 16 nodes, Gregory's by 16 or more, and is far smaller
+    errors = {}
+    dt = T1 / 400
+    for lumping in ("trapezoidal", "gregory"):
+        for segments in (2, 4):
+            spec = cantilever(3 * T1, dt, preload=[{"joint": "B", "Fy": 1e-3}], segments=segments, steps=4)
+            spec["dynamics"].update(newmark={"a1": 0.5, "a2": 0.5}, mass_lumping=lumping)
+            hist = simulate(spec)
+            assert hist.completed, hist.message
+            t, xy = hist.joint_track("B")
+            w1 = fitted_frequencies(t, xy[:, 1], [OMEGA1, OMEGA1 * (BETA2 / BETA1) ** 2])[0]
+            errors[lumping, segments] = abs(1 - w1 / OMEGA1 - (OMEGA1 * dt) ** 2 / 12)
+    assert 3.5 < errors["trapezoidal", 2] / errors["trapezoidal", 4] < 4.5
+    assert abs(errors["trapezoidal", 2] * 8**2 - 0.45) < 0.02  # (the 0.45 / N^2 of the docs)
+    assert errors["gregory", 2] / errors["gregory", 4] > 12
+    assert errors["gregory", 2] < 0.01 * errors["trapezoidal", 2]
 
 
 def test_second_mode_when_excited():
@@ -271,11 +294,12 @@ def test_reactions_balance_the_motion_of_a_rigidly_hanging_weight():
 
 def test_adaptive_steps_meet_their_tolerance():
     # the local error estimate drives the steps: a tighter tol takes more steps and leaves only the mass
-    # lumping's error (0.45 / N^2, N = 32 nodes) in the first frequency
+    # lumping's error (the trapezoidal one's 0.45 / N^2, N = 32 nodes) in the first frequency
     out = {}
     for tol in (1e-6, 1e-8):
         spec = cantilever(4 * T1, T1 / 10, preload=[{"joint": "B", "Fy": 1e-3}])
         spec["dynamics"]["time"]["tol"] = tol
+        spec["dynamics"]["mass_lumping"] = "trapezoidal"
         hist = simulate(spec)
         assert hist.completed and "adaptive" in hist.message, hist.message
         t, xy = hist.joint_track("B")
