@@ -75,7 +75,7 @@ END = 1.0                                         # s simulated in case 1
 
 # --------------------------------------------------------------------------- knobs
 PPP = [25, 50, 100, 200, 400]                     # time steps per period T1 (dt = 1 / round(PPP / T1))
-NODES = [(2, 8), (4, 8), (4, 16), (8, 16)]        # (segments, steps): 16, 32, 64, 128 mass nodes
+NODES = [(2, 4), (2, 8), (4, 8), (4, 16), (8, 16)]  # (segments, steps): 8, 16, 32, 64, 128 mass nodes
 QUICK_PPP = [25, 50, 100]
 QUICK_NODES = [(2, 8), (4, 8)]
 OS_LUMPED = [4, 8, 16, 32, 64]                    # OpenSees elements, lumped mass
@@ -1078,6 +1078,11 @@ def _pairs(runs: list[dict]) -> list[tuple[dict, dict]]:
             if r["peer"] == "cmech" and (r["nodes"], r["ppp"]) in os_at]
 
 
+def _elongation(dt: float) -> float:
+    """Newmark's (average acceleration) relative period elongation ``(omega_1 dt)^2 / 12`` at the step ``dt``."""
+    return (OMEGA1 * dt) ** 2 / 12
+
+
 def reading(rows: list[dict]) -> list[str]:
     """What the numbers of this run say, generated from them."""
     out: list[str] = []
@@ -1095,15 +1100,17 @@ def reading(rows: list[dict]) -> list[str]:
                    "within its own uncertainty.")
     pairs = _pairs(runs)
     if pairs:
-        dp = max(abs(abs(c["period_error"]) - abs(o["period_error"])) / abs(o["period_error"]) for c, o in pairs)
-        dt_ = max(abs(c["tip_error"] - o["tip_error"]) / o["tip_error"] for c, o in pairs)
         ratio = [c["wall_min_s"] / o["wall_min_s"] for c, o in pairs]
+        pr = [abs(c["period_error"]) / abs(o["period_error"]) for c, o in pairs]
+        elong = [abs(r["period_error"] / _elongation(r["dt"]) - 1) for r in cm]
         out.append(f"- Accuracy per mass node: at every step and mesh of the grid where both ran ({len(pairs)} pairs: "
-                   f"{', '.join(str(n) for n in sorted({c['nodes'] for c, _ in pairs}))} nodes), cmech's errors are "
-                   f"OpenSees' lumped-mass errors with as many elements, within {dp:.1%} (period) and {dt_:.1%} (tip). "
-                   "The mass at the nodes sets the accuracy (the period error of N lumped nodes is about 0.5 / N^2, "
-                   "plus Newmark's (omega dt)^2 / 12); the exact elastica between the nodes does not improve it. "
-                   f"On the same discretization cmech takes {min(ratio):.1f} to {max(ratio):.1f}x OpenSees' time.")
+                   f"{', '.join(str(n) for n in sorted({c['nodes'] for c, _ in pairs}))} nodes), cmech's period error "
+                   f"is {min(pr):.2g} to {max(pr):.2g} of OpenSees' lumped-mass one with as many elements. cmech's "
+                   "mass at the nodes has Gregory's weights (`dynamics.mass_lumping`), exact for cubics, so its "
+                   "spatial error falls with N^-4 (the trapezoidal lumping's, like OpenSees' lumped mass, is about "
+                   "0.5 / N^2): its period errors are Newmark's elongation (omega dt)^2 / 12 within "
+                   f"{min(elong):.1%} to {max(elong):.1%} over the grid. On the same discretization cmech takes "
+                   f"{min(ratio):.1f} to {max(ratio):.1f}x OpenSees' time.")
     fin = max(PPP if not any(r["ppp"] == 400 for r in cm) else [400])
     at_fin = sorted((r for r in cm if r["ppp"] == fin), key=lambda r: r["nodes"])
     if len(at_fin) >= 2:
@@ -1122,7 +1129,8 @@ def reading(rows: list[dict]) -> list[str]:
         lo, hi = min(eq, key=lambda r: r["ratio"]), max(eq, key=lambda r: r["ratio"])
         out.append(f"- Equal accuracy: the best peer (OpenSees) over cmech ranges from {_x(lo['ratio'])} "
                    f"({lo['target']}) to {_x(hi['ratio'])} ({hi['target']}); above 1 would mean cmech is faster. "
-                   "cmech is slower than OpenSees at every accuracy of this grid.")
+                   + ("cmech is slower than OpenSees at every accuracy of this grid." if hi["ratio"] < 1 else
+                      "cmech is faster at " + ", ".join(r["target"] for r in eq if r["ratio"] >= 1) + "."))
     pe = sorted((r for r in runs if r["peer"] == "PyElastica"), key=lambda r: r["nodes"])
     if pe:
         pred = ", ".join(f"{((1 - 1 / (2 * r['nodes'])) ** 2 - 1):+.1%}" for r in pe)
