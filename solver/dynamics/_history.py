@@ -76,6 +76,8 @@ class History:
         inertia is on.
     time : float
         Wall time (s).
+    unknowns : int
+        Unknowns of every step's shooting system.
     """
 
     status: str
@@ -87,6 +89,7 @@ class History:
     time: float = 0.0
     steps: int = 0
     newmark: tuple[float, float] = (0.5, 0.5)
+    unknowns: int = 0
 
     @property
     def completed(self) -> bool:

@@ -44,7 +44,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["flow_dynamic", "N_STATE", "HIST_COLS"]
+__all__ = ["flow_dynamic", "energy_sums", "N_STATE", "HIST_COLS"]
 
 N_STATE = 6
 HIST_COLS = 6  # beta_x, beta_y, beta_psi and the position x, y, psi at step k, per node
@@ -275,3 +275,23 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
                     if not math.isfinite(S[i, c_]):
                         ok[k] = False
     return y1, S_out, nodes, integrals, ok
+
+
+@njit(cache=True, nogil=True)
+def energy_sums(wt: np.ndarray, wr: np.ndarray, vel: np.ndarray, integrals: np.ndarray
+                ) -> tuple[float, float, float, float, float]:  # pragma: no cover - compiled
+    """The links' kinetic energies ``sum wt v_x^2``, ``sum wt v_y^2``, ``sum wr omega^2`` over the nodes (``wt``,
+    ``wr`` (K, nmax + 1): half the nodes' masses and rotary inertias, ``vel`` (K, nmax + 1, 3)) and the sums of
+    the segments' strain energy and dead-load potential (``integrals`` (K, 2)), scaled."""
+    kx = ky = kr = 0.0
+    for k in range(wt.shape[0]):
+        for j in range(wt.shape[1]):
+            kx += wt[k, j] * vel[k, j, 0] * vel[k, j, 0]
+            ky += wt[k, j] * vel[k, j, 1] * vel[k, j, 1]
+            kr += wr[k, j] * vel[k, j, 2] * vel[k, j, 2]
+    strain = 0.0
+    potential = 0.0
+    for k in range(integrals.shape[0]):
+        strain += integrals[k, 0]
+        potential += integrals[k, 1]
+    return kx, ky, kr, strain, potential

@@ -156,7 +156,8 @@ def _mass_loads(z, y1, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_lin
 def chord_iterations(z, G, res, y1, nodes, integrals, lu, piv, max_iter, contraction, tol, flow, beta, alpha, w,
                      mass, res_args, qf, damp):  # pragma: no cover - compiled
     """Chord iterations ``z <- z - J_old^-1 G(z)`` with a kept factorization (``lu``, ``piv``), each accepted
-    only when it shrinks ``max|G|`` by ``contraction``; stops at ``max|G| <= tol (1 + max|y1|)``.
+    only when it shrinks ``max|G|`` by ``contraction``; stops at ``max|G| <= tol (1 + max|y1|)`` (an iterate
+    within that is the answer even where it did not contract).
 
     ``flow`` is :meth:`DynamicProblem.flow`'s fixed arguments ``(par, seg_col, aux, pload, wnode, inert, nsteps,
     A, b)``, ``mass`` the point masses' ``(mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)``,
@@ -187,12 +188,12 @@ def chord_iterations(z, G, res, y1, nodes, integrals, lu, piv, max_iter, contrac
         wt = _mass_loads(trial, y1_t, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)
         G_t = _residual(trial, y1_t, wt, *res_args)
         r_t = np.max(np.abs(G_t))
+        tol_t = tol * (1.0 + np.max(np.abs(y1_t)))
+        if r_t <= tol_t:  # (converged, whether or not the last iteration contracted: near rounding it need not)
+            return trial, G_t, r_t, tol_t, y1_t, nodes_t, int_t, its, True
         if not r_t <= contraction * res:
             break
-        z, G, res, y1, nodes, integrals = trial, G_t, r_t, y1_t, nodes_t, int_t
-        tol_z = tol * (1.0 + np.max(np.abs(y1)))
-        if res <= tol_z:
-            return z, G, res, tol_z, y1, nodes, integrals, its, True
+        z, G, res, y1, nodes, integrals, tol_z = trial, G_t, r_t, y1_t, nodes_t, int_t, tol_t
     return z, G, res, tol_z, y1, nodes, integrals, its, False
 
 

@@ -26,6 +26,7 @@ from .._spec import Spec, SpecError, load_spec, velocity_centre
 from .._spec_dynamic import MAX_TIME_STEPS, TimeFunction
 from .._threads import small_system_threads
 from ._history import ENERGY_FIELDS, Frame, History
+from ._kernel import energy_sums
 from ._newmark import NewmarkStep
 from ._problem import NO_STAGES, UNDAMPED, DynamicProblem, JointMass
 
@@ -67,6 +68,7 @@ class _Setup:
     models: dict[str, str]
     chord: tuple[float, Any] | None = None  # (alpha, LU) of the last full Newton iteration
     stage_weights: np.ndarray = field(default_factory=lambda: NO_STAGES)  # dyn.stage_weights() (stiffness damping)
+    kinetic_weights: tuple[np.ndarray, np.ndarray] = field(default_factory=lambda: (np.zeros((0, 0)),) * 2)
 
 
 def _twin(spec: Spec) -> tuple[dict[str, Any], int, list[tuple[str, int]]]:
@@ -193,8 +195,10 @@ def _setup(spec: Spec) -> _Setup:
     models = {ln.id: (model.links[ln.index].model if any(ln.strain) else "elastica")
               + (", rotational inertia" if spec.dynamics.rotary_inertia else "") for ln in model.links}
     weights = dyn.stage_weights() if spec.dynamics is not None and spec.dynamics.damping.stiffness > 0 else NO_STAGES
+    c = static.par[:, 0][:, None] * dyn.wnode  # L w: every node's share of the link
+    kinetic = (np.ascontiguousarray(0.5 * dyn.inert[:, :1] * c), np.ascontiguousarray(0.5 * dyn.inert[:, 1:2] * c))
     return _Setup(spec, model, static, dyn, functions, base, force_slots, prescribed_ends, z0, mass_weight, models,
-                  stage_weights=weights)
+                  stage_weights=weights, kinetic_weights=kinetic)
 
 
 def _initial_unknowns(spec: Spec, twin: dict[str, Any], model: Model, static: Problem, dyn: DynamicProblem
@@ -290,11 +294,11 @@ def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.nda
             trial = z - dz
             r_t, tol_t, rec_t, G_t = residual(trial)
             its += 1
+            if r_t <= tol_t:
+                return trial, True, its, r_t, rec_t
             if not r_t <= CHORD_CONTRACTION * res:
                 break
             z, res, tol_z, rec, G = trial, r_t, tol_t, rec_t, G_t
-            if res <= tol_z:
-                return z, True, its, res, rec
     for it in range(its + 1, its + MAX_NEWTON + 1):
         y1, S, _, _, ok = dyn.flow(z, beta, alpha, sens=True, kv=kv)
         if not np.all(ok):
@@ -332,19 +336,17 @@ def _node_state(nodes: np.ndarray) -> np.ndarray:
 def _energies(st: _Setup, integrals: np.ndarray, vel: np.ndarray, mass_r: np.ndarray, mass_v: np.ndarray
               ) -> dict[str, float]:
     """Kinetic, strain and gravity energy (J) of a state (see :data:`ENERGY_FIELDS`)."""
-    dyn, static = st.dyn, st.static
+    dyn = st.dyn
     scale = st.model.F_ref * st.model.L_ref
-    c = static.par[:, 0][:, None] * dyn.wnode  # L w of every node
-    mu = dyn.inert[:, 0][:, None]
-    jr = dyn.inert[:, 1][:, None]
+    kx, ky, kr, strain, potential = energy_sums(st.kinetic_weights[0], st.kinetic_weights[1], vel, integrals)
     return {
-        "kinetic_x": float(np.sum(0.5 * mu * c * vel[..., 0] ** 2)) * scale,
-        "kinetic_y": float(np.sum(0.5 * mu * c * vel[..., 1] ** 2)) * scale,
-        "kinetic_rotation": float(np.sum(0.5 * jr * c * vel[..., 2] ** 2)) * scale,
+        "kinetic_x": kx * scale,
+        "kinetic_y": ky * scale,
+        "kinetic_rotation": kr * scale,
         "kinetic_masses": float(sum(0.5 * jm.mass * float(mass_v[k] @ mass_v[k])
                                     for k, jm in enumerate(dyn.masses))) * scale,
-        "strain": float(np.sum(integrals[:, 0])) * scale,
-        "gravity": (float(np.sum(integrals[:, 1])) - float(np.sum(st.mass_weight * mass_r))) * scale,
+        "strain": strain * scale,
+        "gravity": (potential - float(np.sum(st.mass_weight * mass_r))) * scale,
     }
 
 
@@ -698,7 +700,7 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
     dyn, tg = st.dyn, spec.dynamics.time
     a1, a2 = spec.dynamics.newmark.parameters
     sigma = spec.dynamics.damping.mass
-    hist.newmark, hist.models, hist.steps = (a1, a2), st.models, 0
+    hist.newmark, hist.models, hist.steps, hist.unknowns = (a1, a2), st.models, 0, dyn.n
     deadline = t_wall + spec.solver.time_limit if spec.solver.time_limit else math.inf
     tol = RESIDUAL_FACTOR * spec.solver.tol
     mo = _initial_motion(st)
@@ -786,6 +788,9 @@ def simulate(spec: Spec | dict | str) -> History:
         the frames computed until then.
     """
     hist = History("completed", "")
-    for _ in iter_simulation(spec, hist):
-        pass
+    frames = iter_simulation(spec, hist)
+    next(frames, None)  # (the set-up and the first frame)
+    with small_system_threads(hist.unknowns):  # (one BLAS limit for the run: nothing else runs between frames)
+        for _ in frames:
+            pass
     return hist
