@@ -586,6 +586,9 @@ function dynamicsRows(f, store, u) {
     setIn(["damping", "stiffness"]), { placeholder: "0", also: ["dynamics.damping"] }));
   rows.push(f.check("rotary inertia ρI of the sections", "dynamics.rotary_inertia", dyn.rotary_inertia !== false,
     (s, v) => setIn(["rotary_inertia"])(s, v ? null : false)));
+  rows.push(f.select("mass at the nodes", "dynamics.mass_lumping", dyn.mass_lumping ?? "gregory",
+    { gregory: "Gregory weights (4th order)", trapezoidal: "trapezoidal (2nd order)" },
+    (s, v) => setIn(["mass_lumping"])(s, v === "gregory" ? null : v)));
   rows.push(...initialVelocityRows(f, store, u, setIn));
   rows.push(preloadEditor(f, store, u));
   return rows;

@@ -221,6 +221,7 @@ def test_dynamic_spec_is_edited_in_the_panels(page, tmp_path):
         page.fill(tid(f"prop-{field}"), value)
         page.press(tid(f"prop-{field}"), "Enter")
     page.uncheck(tid("prop-dynamics.rotary_inertia"))
+    page.select_option(tid("prop-dynamics.mass_lumping"), "trapezoidal")
     page.select_option(tid("prop-dynamics.newmark"), "pair")
     page.fill(tid("prop-dynamics.newmark.a2"), "0.6")
     page.press(tid("prop-dynamics.newmark.a2"), "Enter")
@@ -231,6 +232,7 @@ def test_dynamic_spec_is_edited_in_the_panels(page, tmp_path):
         "time": {"end": 0.2, "step": 0.002, "output_every": 5},
         "damping": {"mass": 0.5, "stiffness": 0.001},
         "rotary_inertia": False,
+        "mass_lumping": "trapezoidal",
         "newmark": {"a1": 0.505, "a2": 0.6},
         "preload": [{"joint": "B", "Fy": -0.02}],
     }
@@ -285,8 +287,8 @@ def test_dynamic_spec_is_edited_in_the_panels(page, tmp_path):
     assert s["dynamics"]["preload"] == [{"joint": "B", "Fy": -20}] and s["joints"][1]["mass"] == 0.01
     # every change was one undoable edit: back to the static spec as it was opened
     page.keyboard.press("Escape")
-    assert page.evaluate("window.cmech.history()")["undo"] - edits == 24
-    for _ in range(24):
+    assert page.evaluate("window.cmech.history()")["undo"] - edits == 26
+    for _ in range(26):
         page.keyboard.press("Control+z")
     assert spec_of(page) == static
     page.keyboard.press("Control+Shift+z")
@@ -372,7 +374,7 @@ def test_animation_streams_plays_and_plots(sim_page, tmp_path):
     assert energy["kinetic"][30][1] == pytest.approx(
         sum(e30[k] for k in ("kinetic_x", "kinetic_y", "kinetic_rotation", "kinetic_masses"))
     )
-    assert set(energy) == {"kinetic", "strain", "gravity", "work", "balance"}
+    assert set(energy) == {"kinetic", "strain", "gravity", "work", "dissipated", "balance"}
     for key in ("dx", "dy"):
         assert pg.get_attribute(tid(f"anim-disp-{key}"), "data-points") == "51"
     assert pg.get_attribute(tid("anim-energy-balance"), "data-points") == "51"
