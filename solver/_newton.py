@@ -335,7 +335,9 @@ def run_iteration(y0, kind, search, angle_mask, tol, max_iter, lb, ub, min_dampi
                     break
                 b *= BACKTRACK
         if beta == 0.0:
-            return y, LINE_SEARCH, it, res, False, J, y1_start, y1
+            # no decrease along the correction: at rounding level where the residual is already within
+            # ROUNDING_FACTOR of tol (a long chain's residual cannot fall below n eps; the error estimate judges)
+            return y, (ROUNDING if res <= ROUNDING_FACTOR * tol else LINE_SEARCH), it, res, False, J, y1_start, y1
         if beta < 1.0:
             full = False
         step = beta * dy

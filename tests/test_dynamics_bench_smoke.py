@@ -60,14 +60,16 @@ def test_cmech_errors_shrink_with_its_knobs(quick):
             a, b = at[(n, coarse)], at[(n, fine)]
             assert abs(b["period_error"]) < abs(a["period_error"]), (a, b)
             assert b["tip_error"] < a["tip_error"], (a, b)
-    for coarse, fine in zip(nodes, nodes[1:], strict=False):   # more mass nodes at the finest step
-        a, b = at[(coarse, ppps[-1])], at[(fine, ppps[-1])]
-        assert abs(b["period_error"]) < abs(a["period_error"]) and b["tip_error"] < a["tip_error"], (a, b)
-    # and the reference's period is the Euler-Bernoulli one lengthened by what Newmark, (omega dt)^2 / 12, and
-    # the mass lumping, 0.5 / N^2, explain
+    # the mass at the nodes (Gregory's weights, O(N^-4)) leaves no visible spatial error: at every mesh the period
+    # error is Newmark's elongation (omega dt)^2 / 12 (to 2 %, its next term and the fit), and so is the
+    # reference's (its elongation is small: to 30 % of it, or the fit's ~2e-6)
+    for r in cm:
+        if r["ppp"] >= 50:
+            elongation = (2 * math.pi * r["dt"] / dynamics.T1) ** 2 / 12
+            assert abs(r["period_error"] / elongation - 1) < 0.02, (r, elongation)
     ref = next(r for r in rows if r["kind"] == "case1_ref" and r["what"] == "reference")
-    predicted = (2 * math.pi * ref["dt"] / dynamics.T1) ** 2 / 12 + 0.5 / ref["nodes"] ** 2
-    assert abs(ref["period_error"] - predicted) < 0.3 * predicted, (ref, predicted)
+    predicted = (2 * math.pi * ref["dt"] / dynamics.T1) ** 2 / 12
+    assert abs(ref["period_error"] - predicted) < 0.3 * predicted + 2e-6, (ref, predicted)
 
 
 def test_peers_and_outputs(quick):

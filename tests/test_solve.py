@@ -391,3 +391,20 @@ def test_auto_models_the_axial_strain_where_the_elastica_is_singular():
     assert res.joints[0].rotation == pytest.approx(1e-4 / (3 * EI), rel=1e-3)
     inextensible = solve({**spec, "solver": {"tol": 1e-9, "model": "elastica"}})
     assert not inextensible.converged and "singular" in inextensible.message
+
+
+def test_a_long_chain_converges_at_rounding_level_tolerances():
+    # issue 10: a 400-link chain at tol 1e-12 stalled in its first load steps ("line search failed"): its residual
+    # cannot fall below ~n eps (5.7e-14 here) while the iteration's residual target is 5e-15; an iterate within
+    # ROUNDING_FACTOR of that target whose correction does not decrease the residual is converged at rounding
+    # level, and the error estimate judges the answer
+    n = 400
+    joints = [{"id": f"J{k}", "x": k / n, "y": 0.0, **({"ground": "fixed"} if k == 0 else {})} for k in range(n + 1)]
+    links = [{"id": f"L{k}", "start": f"J{k - 1}", "end": f"J{k}", "EI": 1.0} for k in range(1, n + 1)]
+    res = solve({"joints": joints, "links": links, "loads": [{"joint": f"J{n}", "Fy": 2.0}],
+                 "solver": {"tol": 1e-12, "time_limit": 60}})
+    assert res.converged, res.message
+    assert res.error_estimate is not None and res.error_estimate <= 1e-12
+    x, y, _ = cantilever_tip(2.0, math.pi / 2)
+    tip = res.joint(f"J{n}")
+    assert abs(tip.x - x) < 1e-11 and abs(tip.y - y) < 1e-11, (tip, x, y)
