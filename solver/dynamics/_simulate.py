@@ -766,16 +766,28 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
             hist.frames.append(frame := _frame(st, mo.t, mo.z, mo.y1, mo.nodes, energy, its, res))
             yield frame
     else:
+        chosen = _chosen(spec)
         if adaptive:
             hist.message = (f"{step} adaptive Newmark steps (a1 = {a1:.4g}, a2 = {a2:.4g}; {rejected} rejected, "
                             f"dt {min(dts, default=dt):.3g} to {max(dts, default=dt):.3g} s, local error below "
-                            f"{tg.tol:g}) to t = {tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step")
+                            f"{tg.tol:g}) to t = {tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step{chosen}")
         else:
             hist.message = (f"{n_steps} Newmark steps (a1 = {a1:.4g}, a2 = {a2:.4g}) of {tg.end / n_steps:.6g} s "
-                            f"to t = {tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step")
+                            f"to t = {tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step{chosen}")
     hist.times = np.array(times)
     hist.energy = {k: np.array(v) for k, v in series.items()}
     hist.time = time.perf_counter() - t_wall
+
+
+def _chosen(spec: Spec) -> str:
+    """What a run modelled besides the links (for its message): the mass lumping and the damping."""
+    dyn = spec.dynamics
+    assert dyn is not None
+    damp = dyn.damping
+    parts = [f"link mass at the nodes with {'Gregory' if dyn.mass_lumping == 'gregory' else 'trapezoidal'} weights"]
+    if damp.mass or damp.stiffness:
+        parts.append(f"Rayleigh damping (mass {damp.mass:g} 1/s, stiffness {damp.stiffness:g} s)")
+    return "; " + ", ".join(parts)
 
 
 def simulate(spec: Spec | dict | str) -> History:
