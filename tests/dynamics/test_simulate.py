@@ -15,6 +15,7 @@ solver.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -316,3 +317,19 @@ def test_fixed_steps_are_evened_out_to_the_end():
     assert hist.completed, hist.message
     steps = np.diff(hist.times)
     assert hist.times[-1] == pytest.approx(1.0) and np.ptp(steps) < 1e-12 and steps[0] <= T1 / 400
+
+
+def test_fourbar_energy_equals_the_applied_work():
+    # issue 11 (thesis Fig. 4.18): the four-bar driven by the crank moment M(t) of Eq. 4.5, a1 = a2 = 1/2, no
+    # damping: its kinetic and strain energy equal the work of M(t) within 0.5 % over the whole run at dt 0.5 ms
+    # (at the example's own 1 ms the rule's error on the large rotations is 0.8 % at the end, 1 % at most)
+    from specs import EXAMPLES
+
+    spec = json.loads((EXAMPLES / "ch4_ex5_fourbar.json").read_text())
+    spec["dynamics"]["time"]["step"] = 0.0005
+    hist = simulate(spec)
+    assert hist.completed, hist.message
+    en = hist.energy
+    work = en["work_loads"] + en["work_prescribed"]
+    assert work[-1] > 100.0  # J: the moment does work
+    assert float(np.max(np.abs(en["balance_error"]))) < 0.005 * work[-1]
