@@ -23,6 +23,7 @@ densely, larger ones as a sparse LU.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -163,15 +164,32 @@ def chord_iterations(z, G, res, y1, nodes, integrals, lu, piv, max_iter, contrac
     A, b)``, ``mass`` the point masses' ``(mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)``,
     ``qf, damp`` the Kelvin-Voigt terms of :func:`solver.dynamics._kernel.flow_dynamic`.
 
+    An empty ``G`` has the start evaluated here first (``res``, ``y1``, ``nodes``, ``integrals`` are then only
+    placeholders of their shapes): converged at once when it is within the tolerance; an empty ``G`` back means
+    the start's flow was not finite.
+
     Returns ``(z, G, res, tol_z, y1, nodes, integrals, iterations, converged)`` of the last accepted point
     (the start's when none was)."""
     par, seg_col, aux, pload, wnode, inert, nsteps, A, b = flow
     mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last = mass
     K = seg_col.shape[0]
-    tol_z = tol * (1.0 + np.max(np.abs(y1)))
     its = 0
     starts = np.empty((K, 6))
     no_stages = np.zeros((0, 1, 1, 3))  # (a global array would be read-only in here)
+    if G.shape[0] == 0:
+        for k in range(K):
+            for d in range(6):
+                starts[k, d] = z[seg_col[k] + d]
+        y1, _, nodes, integrals, ok = flow_dynamic(par, starts, aux, pload, beta, wnode, inert, nsteps, A, b,
+                                                   alpha, False, True, qf, damp, no_stages)
+        if not np.all(ok):
+            return z, G, np.inf, 0.0, y1, nodes, integrals, its, False
+        wz = _mass_loads(z, y1, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)
+        G = _residual(z, y1, wz, *res_args)
+        res = np.max(np.abs(G))
+        if res <= tol * (1.0 + np.max(np.abs(y1))):
+            return z, G, res, tol * (1.0 + np.max(np.abs(y1))), y1, nodes, integrals, its, True
+    tol_z = tol * (1.0 + np.max(np.abs(y1)))
     for _ in range(max_iter):
         dz = _lu_solve(lu, piv, G)
         if not np.all(np.isfinite(dz)):
@@ -331,13 +349,18 @@ class DynamicProblem:
             out[k, :n, :, 2] = hb * ell * self.par[k, 6]
         return out
 
-    def chord(self, z: np.ndarray, G: np.ndarray, res: float, rec: tuple, lu: Any, beta: np.ndarray, alpha: float,
-              w: np.ndarray, mass_beta: np.ndarray, mass_load: np.ndarray, tol: float, max_iter: int,
+    def chord(self, z: np.ndarray, G: np.ndarray | None, res: float, rec: tuple | None, lu: Any, beta: np.ndarray,
+              alpha: float, w: np.ndarray, mass_beta: np.ndarray, mass_load: np.ndarray, tol: float, max_iter: int,
               contraction: float, kv: tuple[float, np.ndarray] = UNDAMPED) -> tuple | None:
-        """:func:`chord_iterations` from ``z`` (residual ``G``, ``max|G| = res``, recorded flow ``rec``) with a
-        dense factorization of :meth:`factor` (None for a sparse one: the caller iterates)."""
+        """:func:`chord_iterations` from ``z`` (residual ``G``, ``max|G| = res``, recorded flow ``rec``; None: the
+        compiled call evaluates the start) with a dense factorization of :meth:`factor` (None for a sparse one:
+        the caller iterates)."""
         if not isinstance(lu, tuple):
             return None
+        if G is None or rec is None:
+            G, res = np.zeros(0), math.inf
+            rec = (np.zeros((self.K, N_STATE)), np.zeros((self.K, self.aux.shape[1] + 1, N_STATE)),
+                   np.zeros((self.K, 2)))
         tab = self.tableau
         if self._mass_args is None:
             ms = self.masses

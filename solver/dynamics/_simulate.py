@@ -270,20 +270,25 @@ def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.nda
         G, _ = dyn.residual_jacobian(zz, y1, _NO_S, w, alpha, mass_beta, st.mass_weight, jac=False)
         return float(np.max(np.abs(G))), tol * (1.0 + float(np.max(np.abs(y1)))), (y1, nodes, integrals), G
 
-    res, tol_z, rec, G = residual(z)
-    if res <= tol_z:
-        return z, True, 0, res, rec
     its = 0
     cached = st.chord
-    if cached is not None and abs(cached[0] - alpha) <= CHORD_ALPHA * alpha and G is not None and rec is not None:
-        out = dyn.chord(z, G, res, rec, cached[1], beta, alpha, w, mass_beta, st.mass_weight, tol, CHORD_MAX,
-                        CHORD_CONTRACTION, kv)
-        if out is not None:  # (the compiled loop: a dense factorization)
-            z, G, res, tol_z, y1c, nodes_c, int_c, its, done = out
-            rec = (y1c, nodes_c, int_c)
-            if done:
-                return z, True, its, res, rec
-            cached = None
+    out = None
+    if cached is not None and abs(cached[0] - alpha) <= CHORD_ALPHA * alpha:
+        # (a dense factorization: the compiled loop, which evaluates the start itself)
+        out = dyn.chord(z, None, math.inf, None, cached[1], beta, alpha, w, mass_beta, st.mass_weight, tol,
+                        CHORD_MAX, CHORD_CONTRACTION, kv)
+    if out is not None:
+        z, G, res, tol_z, y1c, nodes_c, int_c, its, done = out
+        rec = (y1c, nodes_c, int_c) if G.size else None
+        if done:
+            return z, True, its, res, rec
+        if not G.size:
+            G = None  # (the start's flow was not finite)
+        cached = None
+    else:
+        res, tol_z, rec, G = residual(z)
+        if res <= tol_z:
+            return z, True, 0, res, rec
     if cached is not None and abs(cached[0] - alpha) <= CHORD_ALPHA * alpha:
         for _ in range(CHORD_MAX):
             if G is None:
