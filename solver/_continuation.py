@@ -181,21 +181,22 @@ def run_continuation(z0, y1_0, t0, have_t, allow, dlam0, kind, search, mask, res
         last_status, last_its, last_res, last_full = status, its, res, full
         last_z, last_y1, last_J = yn, y1n, Jn
         if ok and (not allow or jump <= limit or dlam <= MIN_DLAM):
+            out_of_time = False
             if lam < target < 1.0 and secant:
                 t = (yn - z) / (target - lam)  # large systems: the secant, not another dense factorization
                 have_t = True
             elif target < 1.0:
-                if timed and _now() + clock[1] + TIME_AHEAD * clock[0] > t_end:
-                    lam, z, y1, J = target, yn, y1n, Jn
-                    load_steps += 1
-                    last_status = TIME_LIMIT
-                    break
                 t_fac = _now()
-                t, have_t = _tangent(Jn, rhs_unit, asm[16])
-                if timed:
-                    clock[1] = max(clock[1], _now() - t_fac)
+                out_of_time = timed and t_fac + clock[1] + TIME_AHEAD * clock[0] > t_end
+                if not out_of_time:
+                    t, have_t = _tangent(Jn, rhs_unit, asm[16])
+                    if timed:
+                        clock[1] = max(clock[1], _now() - t_fac)
             lam, z, y1, J = target, yn, y1n, Jn
             load_steps += 1
+            if out_of_time:  # (the tangent and the next step do not fit: the step taken is the last)
+                last_status = TIME_LIMIT
+                break
             if its <= FAST_STEP_ITERS and jump <= 0.5 * limit:
                 dlam = min(1.0, dlam * 2.0)
             continue

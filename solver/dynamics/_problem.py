@@ -23,7 +23,6 @@ densely, larger ones as a sparse LU.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -154,57 +153,53 @@ def _mass_loads(z, y1, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_lin
 
 
 @njit(cache=True, nogil=True)
-def chord_iterations(z, G, res, y1, nodes, integrals, lu, piv, max_iter, contraction, tol, flow, beta, alpha, w,
-                     mass, res_args, qf, damp):  # pragma: no cover - compiled
-    """Chord iterations ``z <- z - J_old^-1 G(z)`` with a kept factorization (``lu``, ``piv``), each accepted
-    only when it shrinks ``max|G|`` by ``contraction``; stops at ``max|G| <= tol (1 + max|y1|)`` (an iterate
-    within that is the answer even where it did not contract).
+def _evaluate(z, starts, flow, beta, alpha, w, mass, res_args, qf, damp):  # pragma: no cover - compiled
+    """The recorded flow at ``z`` (``starts`` (K, 6) its scratch) and the residual there: ``(y1, nodes, integrals,
+    G, finite)`` (``G`` empty where the flow is not finite)."""
+    par, seg_col, aux, pload, wnode, inert, nsteps, A, b = flow
+    mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last = mass
+    for k in range(seg_col.shape[0]):
+        for d in range(6):
+            starts[k, d] = z[seg_col[k] + d]
+    y1, _, nodes, integrals, ok = flow_dynamic(par, starts, aux, pload, beta, wnode, inert, nsteps, A, b, alpha,
+                                               False, True, qf, damp, np.zeros((0, 1, 1, 3)))
+    if not np.all(ok):
+        return y1, nodes, integrals, np.zeros(0), False
+    wz = _mass_loads(z, y1, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)
+    return y1, nodes, integrals, _residual(z, y1, wz, *res_args), True
+
+
+@njit(cache=True, nogil=True)
+def chord_iterations(z, lu, piv, max_iter, contraction, tol, flow, beta, alpha, w, mass, res_args, qf,
+                     damp):  # pragma: no cover - compiled
+    """Chord iterations ``z <- z - J_old^-1 G(z)`` from the start ``z`` with a kept factorization (``lu``,
+    ``piv``), each accepted only when it shrinks ``max|G|`` by ``contraction``; stops at ``max|G| <= tol (1 +
+    max|y1|)`` (the start itself, or an iterate within that even where it did not contract).
 
     ``flow`` is :meth:`DynamicProblem.flow`'s fixed arguments ``(par, seg_col, aux, pload, wnode, inert, nsteps,
     A, b)``, ``mass`` the point masses' ``(mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)``,
     ``qf, damp`` the Kelvin-Voigt terms of :func:`solver.dynamics._kernel.flow_dynamic`.
 
-    An empty ``G`` has the start evaluated here first (``res``, ``y1``, ``nodes``, ``integrals`` are then only
-    placeholders of their shapes): converged at once when it is within the tolerance; an empty ``G`` back means
-    the start's flow was not finite.
-
     Returns ``(z, G, res, tol_z, y1, nodes, integrals, iterations, converged)`` of the last accepted point
-    (the start's when none was)."""
-    par, seg_col, aux, pload, wnode, inert, nsteps, A, b = flow
-    mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last = mass
-    K = seg_col.shape[0]
-    its = 0
-    starts = np.empty((K, 6))
-    no_stages = np.zeros((0, 1, 1, 3))  # (a global array would be read-only in here)
-    if G.shape[0] == 0:
-        for k in range(K):
-            for d in range(6):
-                starts[k, d] = z[seg_col[k] + d]
-        y1, _, nodes, integrals, ok = flow_dynamic(par, starts, aux, pload, beta, wnode, inert, nsteps, A, b,
-                                                   alpha, False, True, qf, damp, no_stages)
-        if not np.all(ok):
-            return z, G, np.inf, 0.0, y1, nodes, integrals, its, False
-        wz = _mass_loads(z, y1, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)
-        G = _residual(z, y1, wz, *res_args)
-        res = np.max(np.abs(G))
-        if res <= tol * (1.0 + np.max(np.abs(y1))):
-            return z, G, res, tol * (1.0 + np.max(np.abs(y1))), y1, nodes, integrals, its, True
+    (the start's when none was; an empty ``G``: the start's flow was not finite)."""
+    starts = np.empty((flow[1].shape[0], 6))
+    y1, nodes, integrals, G, ok = _evaluate(z, starts, flow, beta, alpha, w, mass, res_args, qf, damp)
+    if not ok:
+        return z, G, np.inf, 0.0, y1, nodes, integrals, 0, False
+    res = np.max(np.abs(G))
     tol_z = tol * (1.0 + np.max(np.abs(y1)))
+    if res <= tol_z:
+        return z, G, res, tol_z, y1, nodes, integrals, 0, True
+    its = 0
     for _ in range(max_iter):
         dz = _lu_solve(lu, piv, G)
         if not np.all(np.isfinite(dz)):
             break
         trial = z - dz
-        for k in range(K):
-            for d in range(6):
-                starts[k, d] = trial[seg_col[k] + d]
-        y1_t, _, nodes_t, int_t, ok = flow_dynamic(par, starts, aux, pload, beta, wnode, inert, nsteps, A, b,
-                                                   alpha, False, True, qf, damp, no_stages)
+        y1_t, nodes_t, int_t, G_t, ok = _evaluate(trial, starts, flow, beta, alpha, w, mass, res_args, qf, damp)
         its += 1
-        if not np.all(ok):
+        if not ok:
             break
-        wt = _mass_loads(trial, y1_t, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)
-        G_t = _residual(trial, y1_t, wt, *res_args)
         r_t = np.max(np.abs(G_t))
         tol_t = tol * (1.0 + np.max(np.abs(y1_t)))
         if r_t <= tol_t:  # (converged, whether or not the last iteration contracted: near rounding it need not)
@@ -349,18 +344,13 @@ class DynamicProblem:
             out[k, :n, :, 2] = hb * ell * self.par[k, 6]
         return out
 
-    def chord(self, z: np.ndarray, G: np.ndarray | None, res: float, rec: tuple | None, lu: Any, beta: np.ndarray,
-              alpha: float, w: np.ndarray, mass_beta: np.ndarray, mass_load: np.ndarray, tol: float, max_iter: int,
-              contraction: float, kv: tuple[float, np.ndarray] = UNDAMPED) -> tuple | None:
-        """:func:`chord_iterations` from ``z`` (residual ``G``, ``max|G| = res``, recorded flow ``rec``; None: the
-        compiled call evaluates the start) with a dense factorization of :meth:`factor` (None for a sparse one:
-        the caller iterates)."""
+    def chord(self, z: np.ndarray, lu: Any, beta: np.ndarray, alpha: float, w: np.ndarray, mass_beta: np.ndarray,
+              mass_load: np.ndarray, tol: float, max_iter: int, contraction: float,
+              kv: tuple[float, np.ndarray] = UNDAMPED) -> tuple | None:
+        """:func:`chord_iterations` from ``z`` with a dense factorization of :meth:`factor` (None for a sparse
+        one: the caller iterates)."""
         if not isinstance(lu, tuple):
             return None
-        if G is None or rec is None:
-            G, res = np.zeros(0), math.inf
-            rec = (np.zeros((self.K, N_STATE)), np.zeros((self.K, self.aux.shape[1] + 1, N_STATE)),
-                   np.zeros((self.K, 2)))
         tab = self.tableau
         if self._mass_args is None:
             ms = self.masses
@@ -371,9 +361,9 @@ class DynamicProblem:
                                self.nsteps, tab.A, tab.b)
         mass = (np.ascontiguousarray(mass_beta, dtype=float).reshape(-1, 4),
                 np.ascontiguousarray(mass_load, dtype=float).reshape(-1, 2), *self._mass_args)
-        return chord_iterations(z, G, float(res), rec[0], rec[1], rec[2], lu[0], lu[1], int(max_iter),
-                                float(contraction), float(tol), self._flow_args, beta, float(alpha),
-                                np.ascontiguousarray(w, dtype=float), mass, self._res_args, float(kv[0]), kv[1])
+        return chord_iterations(z, lu[0], lu[1], int(max_iter), float(contraction), float(tol), self._flow_args, beta,
+                                float(alpha), np.ascontiguousarray(w, dtype=float), mass, self._res_args,
+                                float(kv[0]), kv[1])
 
     def joint_position(self, z: np.ndarray, y1: np.ndarray, jm: JointMass) -> np.ndarray:
         """Position (2,) of a point mass's joint."""

@@ -275,8 +275,8 @@ def _newton(st: _Setup, z: np.ndarray, beta: np.ndarray, alpha: float, w: np.nda
     out = None
     if cached is not None and abs(cached[0] - alpha) <= CHORD_ALPHA * alpha:
         # (a dense factorization: the compiled loop, which evaluates the start itself)
-        out = dyn.chord(z, None, math.inf, None, cached[1], beta, alpha, w, mass_beta, st.mass_weight, tol,
-                        CHORD_MAX, CHORD_CONTRACTION, kv)
+        out = dyn.chord(z, cached[1], beta, alpha, w, mass_beta, st.mass_weight, tol, CHORD_MAX, CHORD_CONTRACTION,
+                        kv)
     if out is not None:
         z, G, res, tol_z, y1c, nodes_c, int_c, its, done = out
         rec = (y1c, nodes_c, int_c) if G.size else None
@@ -636,9 +636,10 @@ def _mass_damping_work(st: _Setup, sigma: float, mo: _Motion, q: np.ndarray, vel
     if sigma <= 0.0:
         return 0.0
     dyn = st.dyn
-    c = st.static.par[:, 0][:, None] * dyn.wnode  # L w of every node
-    m = np.stack([dyn.inert[:, :1] * c, dyn.inert[:, :1] * c, dyn.inert[:, 1:2] * c], axis=-1)
-    work = float(np.sum(m * 0.5 * (vel + mo.vel) * (q - mo.q)))
+    half_t, half_r = st.kinetic_weights  # (half the nodes' masses and rotary inertias)
+    mid = vel + mo.vel  # (twice the mid-step velocity)
+    dq = q - mo.q
+    work = float(np.sum(half_t[..., None] * mid[..., :2] * dq[..., :2]) + np.sum(half_r * mid[..., 2] * dq[..., 2]))
     work += sum(jm.mass * float(0.5 * (mass_v[k] + mo.mass_v[k]) @ (r[k] - mo.mass_r[k]))
                 for k, jm in enumerate(dyn.masses))
     return sigma * work * st.model.F_ref * st.model.L_ref
