@@ -396,11 +396,16 @@ class Problem:
             band = m.static[key] = _band_layout(n, J0c.row, J0c.col, end_rows, self.end_cols, self.match_rows,
                                                 match_cols, extra_pattern)
         self.band = band
-        J0B = np.zeros((0, 0))
+        J0B = np.zeros((0, 0))  # (0, band width): the band storage's shape, no storage
+        J0B_at = np.zeros((0, 2), dtype=np.int64)
+        J0B_val = np.zeros(0)
         J0 = np.zeros((0, 0))
-        if band[0]:  # the constant part in band storage; no dense J0
-            J0B = np.zeros((n, band_width(band)))
-            J0B[band[5][J0c.row], band[6][J0c.col] - band[5][J0c.row] + band[3]] = J0c.data
+        if band[0]:  # the constant part as its entries in band storage (0.7 GB for a 100-link chain: never stored)
+            J0B = np.zeros((0, band_width(band)))
+            rows_b = band[5][J0c.row]
+            J0B_at = np.ascontiguousarray(np.stack([rows_b, band[6][J0c.col] - rows_b + band[3]], axis=1),
+                                          dtype=np.int64)
+            J0B_val = np.ascontiguousarray(J0c.data, dtype=float)
         else:
             if n > DENSE_MAX_UNKNOWNS:
                 raise SpecError([("solver.segments", f"the shooting system has {n} unknowns and no narrow band, so "
@@ -416,7 +421,7 @@ class Problem:
                           self.match_segs.astype(np.int64), self.match_next.astype(np.int64),
                           self.match_rows.astype(np.int64), match_cols.astype(np.int64), J0, B_end, end_rows,
                           self.end_cols.astype(np.int64), self.band, sparse_rows, line_terms, line_data, fol_terms,
-                          fol_data, J0B)
+                          fol_data, J0B, J0B_at, J0B_val)
         self._setup_flow_args()
 
     def _setup_flow_args(self) -> None:
@@ -916,14 +921,24 @@ def jacobian_times(J, x, band):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def _band_constant(n, width, at, val):  # pragma: no cover - compiled
+    """Band storage (n, width) holding the entries ``val`` (nnz,) at ``at`` (nnz, 2), zeros elsewhere."""
+    J = np.zeros((n, width))
+    for t in range(val.shape[0]):
+        J[at[t, 0], at[t, 1]] = val[t]
+    return J
+
+
+@njit(cache=True, nogil=True)
 def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_seg, match_segs, match_next,
               match_rows, match_cols, J0, B_end, end_rows, end_cols, band, sparse_rows, line_terms, line_data,
-              fol_terms, fol_data, J0B):  # pragma: no cover - compiled
+              fol_terms, fol_data, J0B, J0B_at, J0B_val):  # pragma: no cover - compiled
     """Residual ``G`` (n,) and, by ``jac`` (:data:`JAC_NONE`, :data:`JAC_DENSE`, :data:`JAC_BAND`), the
     Jacobian: dense ``J`` (n, n), or (:data:`JAC_BAND` on a problem whose layout ``band`` is used) its band
-    storage (n, 2 kl + ku + 1) in the layout's order (``J0B`` the constant part; ``J0`` is then empty), so
-    that a large chain or ladder costs O(n b) per evaluation; see the block structure in the module
-    docstring.  ``load`` is ``lam B_L w`` (nr,).
+    storage (n, 2 kl + ku + 1) in the layout's order (the constant part's entries ``J0B_val`` at the band
+    positions ``J0B_at`` (nnz, 2), ``J0B`` of shape (0, band width); ``J0`` is then empty), so that a large
+    chain or ladder costs O(n b) per evaluation; see the block structure in the module docstring.  ``load``
+    is ``lam B_L w`` (nr,).
 
     The two nonlinear kinds of terms of the GCM rows (see :class:`solver._model.Model`):
     ``line_terms`` (T, 2) ``(row, link)`` with ``line_data`` (T, 6) ``(cx, cy, q column, H1x, H1y, P)``,
@@ -971,11 +986,11 @@ def _assemble(z, y1, S, load, jac, BE, BX, c, nl, nu, link_cols, link_hv, last_s
     banded = jac == JAC_BAND and band[0]
     row_pos, col_pos, kl = band[5], band[6], band[3]
     if banded:
-        J = J0B.copy()
+        J = _band_constant(n, J0B.shape[1], J0B_at, J0B_val)
     elif J0.shape[0] == n:
         J = J0.copy()
     else:
-        J = dense_from_band(J0B, band)
+        J = dense_from_band(_band_constant(n, J0B.shape[1], J0B_at, J0B_val), band)
     ncol = end_cols.shape[1]
     for i in range(nl):
         seg = last_seg[i]

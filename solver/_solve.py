@@ -78,6 +78,7 @@ STAGE_AHEAD = 3.0  # evaluations' time a stage after the continuation (refinemen
 MAX_TOTAL_STEPS = 200_000  # RK steps of one flow evaluation over all links (segments x steps), at most (one
 #                            evaluation then takes well under a second, so the time limit holds within ~1 s)
 FILL_RATE = 1e9  # B/s: a first evaluation's Jacobian storage (fresh pages) is filled at least this fast
+FLOP_RATE = 2e10  # flop/s: a first LU factorization runs at most this fast (2 cores; measured 3.4e10-7.3e10)
 SHEAR_SWITCH = 0.5        # auto: axial strain / shear on where their estimated deflection > SHEAR_SWITCH * tol
 MAX_VERIFIED_STEPS = MAX_STEPS // 2  # error-controlled grids stay below the cap so that step doubling doubles
 
@@ -241,13 +242,18 @@ class _Runner:
 
     def seed_clock(self, prob: Problem) -> None:
         """Under a time limit, take an evaluation and a correction of ``prob`` to cost at least the time to fill
-        its Jacobian's storage (:data:`FILL_RATE`): the compiled calls measure them only after the first one,
-        and a first evaluation of a large band (1.4 GB for 25,850 unknowns) takes over a second."""
+        its Jacobian's storage (:data:`FILL_RATE`), and a correction at least its LU factorization's flops at
+        :data:`FLOP_RATE`: the compiled calls measure them only after the first one, and for a large band
+        (25,850 unknowns, 2291 wide: 0.47 GB, 3e10 flops) the first evaluation takes 0.3-1.3 s and the first
+        factorization 0.8-2.2 s."""
         if self.t_end < math.inf:
-            width = band_width(prob.band) if prob.band[0] else prob.n
-            fill = 8.0 * prob.n * width / FILL_RATE
+            n = prob.n
+            width = band_width(prob.band) if prob.band[0] else n
+            fill = 8.0 * n * width / FILL_RATE
+            kl, ku = (int(prob.band[3]), int(prob.band[4])) if prob.band[0] else (n, n)
+            flops = 2.0 * n * min(kl, n) * (min(kl + ku, n) + 1) if prob.band[0] else 2.0 * n**3 / 3.0
             self.clock[0] = max(self.clock[0], fill)
-            self.clock[1] = max(self.clock[1], fill)
+            self.clock[1] = max(self.clock[1], fill, flops / FLOP_RATE)
 
     def ahead(self, evaluations: float) -> bool:
         """Whether ``evaluations`` evaluations and a correction still fit before the time limit."""
@@ -776,7 +782,8 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
         message = f"{message}; {'; '.join(notes)}"
     if r.converged and check_stability and not model.conservative:
         message += ("; stability not assessed: follower loads are not conservative (no potential energy), and "
-                    "their instability (divergence or flutter) needs a dynamic analysis")
+                    "their instability (divergence or flutter) needs a dynamic analysis (\"analysis\": \"dynamic\", "
+                    "which runs follower forces; follower pressure not yet)")
     if r.converged and stab is not None and not stab.stable:
         low = (f", lowest eigenvalue {stab.lowest * model.F_ref / model.units.force:.4g} {model.spec.units.force}"
                if math.isfinite(stab.lowest) else "")
