@@ -700,8 +700,6 @@ def _check_dynamics(spec: Spec) -> list[tuple[str, str]]:
                     problems.append((f"loads[{i}].{f}", f"the value is not finite (or beyond +-{MAX_TIME_VALUE:g}) "
                                      f"at t = {grid[int(np.argmax(bad))]:.6g} s; write a law that stays finite "
                                      "over the run"))
-        if ld.functions and ld.follower:
-            problems.append((f"loads[{i}].follower", "a follower force of a dynamic analysis is constant in time"))
     if not dynamic:
         for i, j in enumerate(spec.joints):
             if j.mass:
@@ -709,12 +707,11 @@ def _check_dynamics(spec: Spec) -> list[tuple[str, str]]:
                                  '"analysis": "dynamic", or delete it'))
     else:
         for i, ln in enumerate(spec.links):
-            if ln.rigid:
-                problems.append((f"links[{i}].rigid", "dynamic analysis models compliant links (give the link a "
-                                 "section with rho); rigid bodies in motion are not supported yet"))
-            elif ln.section is None or ln.section.rho is None or ln.section.area is None:
-                problems.append((f"links[{i}].section", "a link in motion needs its mass: a section with rho "
-                                 "(kg/m^3) and the area (A, or b and h)"))
+            if ln.section is None or ln.section.rho is None or ln.section.area is None:
+                what = "a rigid link in motion (a rigid body) needs its mass" if ln.rigid else \
+                    "a link in motion needs its mass"
+                problems.append((f"links[{i}].section", f"{what}: a section with rho (kg/m^3) and the area (A, or b "
+                                 "and h)" + ("; a rigid link does not use its E" if ln.rigid else "")))
     return problems
 
 

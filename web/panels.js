@@ -404,9 +404,9 @@ function massRow(f, store, i, u) {
   const link = store.spec.links[i];
   const sec = link.section;
   let text, ok = false, fix = null;
-  if (link.rigid) text = "a rigid link has no mass model in motion (give it a section with ρ)";
-  else if (!sec) {
-    text = "a link in motion needs its mass: a section with ρ and an area";
+  if (!sec) {
+    text = link.rigid ? "a rigid body in motion needs its mass: a section with ρ and an area (its E is not used)"
+      : "a link in motion needs its mass: a section with ρ and an area";
     fix = h("button", {
       class: "small", testid: "give-section",
       onclick: () => store.edit("give the link a section", (s) => {
@@ -420,7 +420,8 @@ function massRow(f, store, i, u) {
     const area = sec.A != null ? `A ${fmt(sec.A, 4)} ${u.area}` : sec.b != null && sec.h != null ? `A = b×h = ${fmt(sec.b * sec.h, 4)} ${u.area}` : null;
     const missing = [rho == null ? "ρ (section rho, kg/m³)" : null, area == null ? "an area (A, or b and h)" : null].filter(Boolean);
     ok = !missing.length;
-    text = ok ? `ρ ${fmt(rho, 5)} kg/m³${sec.rho == null ? " (material)" : ""} · ${area}` : `missing ${missing.join(" and ")}`;
+    text = ok ? `ρ ${fmt(rho, 5)} kg/m³${sec.rho == null ? " (material)" : ""} · ${area}${link.rigid ? " · a rigid body" : ""}`
+      : `missing ${missing.join(" and ")}`;
   }
   const info = h("span", { class: ok ? "mass-info" : "mass-info missing", testid: "link-mass" }, text);
   return f.row("mass (motion)", "section", h("span", { class: "mass-box" }, info, fix), null, { exact: true, also: ["rigid"] });

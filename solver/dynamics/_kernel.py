@@ -25,6 +25,12 @@ converge with the fourth power of the node spacing (Gregory's weights; the trape
 (Newmark at the Runge-Kutta stage values instead, as a first version did, has spurious growing modes once
 the time step resolves them.)
 
+A rigid link is a segment without bending or strain (``L/EI = 0``, ``ca = cg = 0``): its nodes keep the
+undeformed shape, rotated by ``theta`` and moved.  Its nodes do not take Newmark's rule one by one (points of
+one body, their rules would conflict with its kinematics); the body does: its rotation and one reference point
+(a node the supports or the neighbouring links hold), and every node accelerates as a point of the body
+(:func:`_jump_rigid`).
+
 Stiffness-proportional (Kelvin-Voigt) damping ``c`` splits a stage's moment and forces into elastic parts and
 ``c`` times their rates, ``m = m_el + c m_el_t``; with the trapezoidal rate ``m_el_t = (2/dt) (m_el - m_el_k) -
 m_el_t_k`` of the same stage at the last step, the strains follow ``m_el = qf m + om`` (``qf = 1 / (1 + 2c/dt)``,
@@ -44,10 +50,12 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["flow_dynamic", "energy_sums", "N_STATE", "HIST_COLS"]
+__all__ = ["flow_dynamic", "energy_sums", "N_STATE", "HIST_COLS", "BODY_COLS"]
 
 N_STATE = 6
 HIST_COLS = 6  # beta_x, beta_y, beta_psi and the position x, y, psi at step k, per node
+BODY_COLS = 12  # per segment: rigid flag, kappa_0, reference offset (2); theta_k, r_ref at k (2), beta_theta,
+                # beta_ref (2), the angular velocity's omega_0, omega_1 (omega = omega_0 + omega_1 (theta - theta_k))
 
 
 @njit(cache=True, nogil=True)
@@ -123,9 +131,52 @@ def _jump(y: np.ndarray, S: np.ndarray, c_t: float, c_r: float, alpha: float, be
 
 
 @njit(cache=True, nogil=True)
+def _jump_rigid(y: np.ndarray, S: np.ndarray, s0: np.ndarray, c_t: float, c_r: float, alpha: float,
+                body: np.ndarray, sens: bool) -> None:  # pragma: no cover - compiled
+    """A node of a rigid body: its inertia from the body's motion, ``a + sigma v = (alpha (r_c - r_c,k) +
+    beta_c) + (alpha (theta - theta_k) + beta_theta) k x d - omega^2 d`` with ``d = r - r_c`` (the node from the
+    body's reference point ``r_c``, whose position takes Newmark's rule), and ``m += c_r (alpha (theta -
+    theta_k) + beta_theta)``; ``theta = psi_0 - kappa_0`` is the body's rotation, ``omega = omega_0 + omega_1
+    (theta - theta_k)`` its angular velocity by Newmark's velocity rule, and ``r_c = r_0 + R(theta) o``, all
+    from the segment's start ``s0`` (psi, m, x, y, h, v), to which ``S`` (the sensitivities of ``y``) refer."""
+    th = s0[0] - body[1]
+    c = math.cos(th)
+    s = math.sin(th)
+    ox, oy = body[2], body[3]
+    rcx = s0[2] + c * ox - s * oy
+    rcy = s0[3] + s * ox + c * oy
+    dx = y[2] - rcx
+    dy = y[3] - rcy
+    dth = th - body[4]
+    tt = alpha * dth + body[7]
+    om = body[10] + body[11] * dth
+    acx = alpha * (rcx - body[5]) + body[8]
+    acy = alpha * (rcy - body[6]) + body[9]
+    if sens:
+        # d r_c / d s0 = (e_x, e_y) + R'(theta) o e_psi; d d = S[2:4] - d r_c
+        rpx = -s * ox - c * oy
+        rpy = c * ox - s * oy
+        for col in range(N_STATE):
+            ep = 1.0 if col == 0 else 0.0
+            drx = (1.0 if col == 2 else 0.0) + rpx * ep
+            dry = (1.0 if col == 3 else 0.0) + rpy * ep
+            ddx = S[2, col] - drx
+            ddy = S[3, col] - dry
+            dtt = alpha * ep
+            dom = body[11] * ep
+            S[4, col] += c_t * (alpha * drx - tt * ddy - dtt * dy - om * om * ddx - 2.0 * om * dom * dx)
+            S[5, col] += c_t * (alpha * dry + tt * ddx + dtt * dx - om * om * ddy - 2.0 * om * dom * dy)
+            S[1, col] += c_r * dtt
+    y[4] += c_t * (acx - tt * dy - om * om * dx)
+    y[5] += c_t * (acy + tt * dx - om * om * dy)
+    y[1] += c_r * tt
+
+
+@njit(cache=True, nogil=True)
 def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.ndarray, beta: np.ndarray,
                  wnode: np.ndarray, inert: np.ndarray, nsteps: np.ndarray, A: np.ndarray, b: np.ndarray,
-                 alpha: float, sens: bool, record: bool, qf: float, damp: np.ndarray, stages: np.ndarray
+                 alpha: float, sens: bool, record: bool, qf: float, damp: np.ndarray, stages: np.ndarray,
+                 body: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
     """Integrate every segment of a time step.
 
@@ -162,6 +213,10 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
         The offsets ``(om, on, ov)`` of the elastic parts at every stage (none: zero).
     stages : ndarray, shape (K, nmax, s, 3) or (0, 1, 1, 3)
         Filled with the elastic parts ``(m, N, V)`` at every stage, when given.
+    body : ndarray, shape (K, BODY_COLS)
+        Rigid bodies: a segment whose flag (column 0) is set has the nodes' inertia of its body's motion
+        (:func:`_jump_rigid`; its ``par`` has no bending or strain, so the nodes keep the undeformed shape),
+        not the nodes' own Newmark data ``beta``.
 
     Returns
     -------
@@ -208,7 +263,11 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
             y[i] = y0[k, i]
             for j in range(N_STATE):
                 S[i, j] = 1.0 if i == j else 0.0
-        _jump(y, S, ct * wnode[k, 0], cr * wnode[k, 0], alpha, beta[k, 0], sens)
+        rigid = body[k, 0] != 0.0
+        if rigid:
+            _jump_rigid(y, S, y0[k], ct * wnode[k, 0], cr * wnode[k, 0], alpha, body[k], sens)
+        else:
+            _jump(y, S, ct * wnode[k, 0], cr * wnode[k, 0], alpha, beta[k, 0], sens)
         if record:
             for i in range(N_STATE):
                 nodes[k, 0, i] = y[i]
@@ -261,7 +320,10 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
                 for st in range(ns):
                     acc += b[st] * ke[st, q]
                 integrals[k, q] += hstep * acc
-            _jump(y, S, ct * wnode[k, j + 1], cr * wnode[k, j + 1], alpha, beta[k, j + 1], sens)
+            if rigid:
+                _jump_rigid(y, S, y0[k], ct * wnode[k, j + 1], cr * wnode[k, j + 1], alpha, body[k], sens)
+            else:
+                _jump(y, S, ct * wnode[k, j + 1], cr * wnode[k, j + 1], alpha, beta[k, j + 1], sens)
             if record:
                 for i in range(N_STATE):
                     nodes[k, j + 1, i] = y[i]

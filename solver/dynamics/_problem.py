@@ -17,12 +17,15 @@ coefficients in the force rows)::
     match [  -S_0            I        0                       0 ]
     match [    0           -S_1       I                       0 ]
 
-(plus the point masses' ``M alpha`` on the rows of their joint's position).  Small systems factor ``J``
+(plus the point masses' ``M alpha`` on the rows of their joint's position, and a follower force's turned
+components ``-(cx, cy) . R(psi - phi0) (fx, fy)`` on its force rows: columns ``fx``, ``fy`` and the section
+angle ``psi``, at a link's end through ``S``).  Small systems factor ``J``
 densely, larger ones as a sparse LU.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,7 +37,7 @@ from numba import njit
 
 from .._model import N_E, Model
 from .._shooting import Problem
-from ._kernel import HIST_COLS, N_STATE, flow_dynamic
+from ._kernel import BODY_COLS, HIST_COLS, N_STATE, flow_dynamic
 
 _GETRF, _GETRS = scipy.linalg.get_lapack_funcs(("getrf", "getrs"), dtype=np.float64)
 
@@ -80,9 +83,13 @@ class JointMass:
 
 @njit(cache=True, nogil=True)
 def _residual(z, y1, w, be_ptr, be_idx, be_val, c, bl_ptr, bl_idx, bl_val, bx_ptr, bx_idx, bx_val, nl, last,
-              ef_row, ef_link, ef_c, interior, seg_col, nr, n):  # pragma: no cover - compiled
+              ef_row, ef_link, ef_c, interior, seg_col, nr, n, fol, fol_c):  # pragma: no cover - compiled
     """The residual ``G`` (n,) of :meth:`DynamicProblem.residual_jacobian` (the GCM rows from the CSR tables,
-    the end forces, the matching rows)."""
+    the end forces, the follower forces, the matching rows).
+
+    ``fol`` (F, 5) ``(row, fx column, fy column, link, end)`` and ``fol_c`` (F, 3) ``(cx, cy, phi0)``: a follower
+    force adds ``-(cx, cy) . R(psi - phi0) (fx, fy)`` to its row, ``psi`` the section angle at the link end
+    (the static tables' terms, :attr:`solver._model.Model.follower_terms`)."""
     G = np.empty(n)
     for r in range(nr):
         acc = -c[r]
@@ -105,6 +112,12 @@ def _residual(z, y1, w, be_ptr, be_idx, be_val, c, bl_ptr, bl_idx, bl_val, bx_pt
     for t in range(ef_row.shape[0]):
         i = ef_link[t]
         G[ef_row[t]] += ef_c[t, 0] * (y1[last[i], 4] - z[6 * i + 4]) + ef_c[t, 1] * (y1[last[i], 5] - z[6 * i + 5])
+    for t in range(fol.shape[0]):
+        i = fol[t, 3]
+        phi = (y1[last[i], 0] if fol[t, 4] == 1 else z[6 * i]) - fol_c[t, 2]
+        cs, sn = math.cos(phi), math.sin(phi)
+        fx, fy = z[fol[t, 1]], z[fol[t, 2]]
+        G[fol[t, 0]] -= fol_c[t, 0] * (fx * cs - fy * sn) + fol_c[t, 1] * (fx * sn + fy * cs)
     for j in range(interior.shape[0]):
         k = interior[j]
         for d in range(6):
@@ -156,13 +169,13 @@ def _mass_loads(z, y1, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_lin
 def _evaluate(z, starts, flow, beta, alpha, w, mass, res_args, qf, damp):  # pragma: no cover - compiled
     """The recorded flow at ``z`` (``starts`` (K, 6) its scratch) and the residual there: ``(y1, nodes, integrals,
     G, finite)`` (``G`` empty where the flow is not finite)."""
-    par, seg_col, aux, pload, wnode, inert, nsteps, A, b = flow
+    par, seg_col, aux, pload, wnode, inert, nsteps, A, b, body = flow
     mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last = mass
     for k in range(seg_col.shape[0]):
         for d in range(6):
             starts[k, d] = z[seg_col[k] + d]
     y1, _, nodes, integrals, ok = flow_dynamic(par, starts, aux, pload, beta, wnode, inert, nsteps, A, b, alpha,
-                                               False, True, qf, damp, np.zeros((0, 1, 1, 3)))
+                                               False, True, qf, damp, np.zeros((0, 1, 1, 3)), body)
     if not np.all(ok):
         return y1, nodes, integrals, np.zeros(0), False
     wz = _mass_loads(z, y1, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)
@@ -177,7 +190,7 @@ def chord_iterations(z, lu, piv, max_iter, contraction, tol, flow, beta, alpha, 
     max|y1|)`` (the start itself, or an iterate within that even where it did not contract).
 
     ``flow`` is :meth:`DynamicProblem.flow`'s fixed arguments ``(par, seg_col, aux, pload, wnode, inert, nsteps,
-    A, b)``, ``mass`` the point masses' ``(mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)``,
+    A, b, body)``, ``mass`` the point masses' ``(mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)``,
     ``qf, damp`` the Kelvin-Voigt terms of :func:`solver.dynamics._kernel.flow_dynamic`.
 
     Returns ``(z, G, res, tol_z, y1, nodes, integrals, iterations, converged)`` of the last accepted point
@@ -216,17 +229,27 @@ class DynamicProblem:
     Parameters
     ----------
     model : Model
-        The static model of the mechanism (compliant links only).
+        The static model of the mechanism, every link a beam (the rigid ones too).
     static : Problem
         Its static shooting problem on the discretization used in time (segments, steps, tableau, link
         models): the layout and the stage-node data (``par``, ``aux``) come from it.
     inert : ndarray, shape (K, 2)
         ``rho A`` and ``rho I`` (scaled) of every segment.
     masses : list of JointMass
+    pload : ndarray, shape (K, nmax, s, 2)
+        Dead load per length at the stages.
+    lumping : str
+        The node weights (:func:`lumping_weights`).
+    rigid : frozenset of int
+        Links that are rigid bodies: their segments' flow has no bending (``L/EI = 0``) and no strain (the
+        discretization gives them none), so that their nodes keep the undeformed shape, rotated and moved:
+        the rigid body's motion.  Their mass at the nodes (Gregory's or Simpson's weights, exact for
+        quadratics) has the body's mass, centre of mass and moment of inertia (straight links: exactly), and
+        moves with the body (:func:`solver.dynamics._kernel._jump_rigid`).
     """
 
     def __init__(self, model: Model, static: Problem, inert: np.ndarray, masses: list[JointMass],
-                 pload: np.ndarray, lumping: str = "gregory"):
+                 pload: np.ndarray, lumping: str = "gregory", rigid: frozenset[int] = frozenset()):
         self.model = model
         self.static = static
         nl, nx = static.nl, static.nx
@@ -248,6 +271,13 @@ class DynamicProblem:
         self.interior = np.array([k for k in range(K) if k != self.first[int(static.seg_link[k])]], dtype=np.int64)
         self.match_row = self.nr + N_STATE * np.arange(len(self.interior))
         self.par, self.aux, self.nsteps = static.par, static.aux, static.nsteps
+        self.rigid = rigid
+        if rigid:
+            segs = [k for k in range(K) if int(static.seg_link[k]) in rigid]
+            if any(any(static.disc.compliance(i)) for i in rigid):
+                raise ValueError("a rigid link's discretization must have no strain")
+            self.par = static.par.copy()
+            self.par[segs, 1] = 0.0  # (L/EI: no bending)
         self.tableau = static.disc.tableau
         self.inert = np.ascontiguousarray(inert, dtype=float)
         self.masses = masses
@@ -257,6 +287,24 @@ class DynamicProblem:
         for k in range(K):
             n = int(self.nsteps[k])
             self.wnode[k, : n + 1] = static.seg_du[k] / n * lumping_weights(n, lumping)
+        self.body = np.zeros((K, BODY_COLS))
+        """Per segment the rigid body data of :func:`solver.dynamics._kernel.flow_dynamic`: the flag, the
+        undeformed start angle and the reference point's offset from the start (fixed), and the step's Newmark
+        data of the body (set every step, in place, by the time loop)."""
+        for k in range(K):
+            ln = model.links[int(static.seg_link[k])]
+            if ln.index not in rigid:
+                continue
+            # the body's reference point, whose position takes Newmark's rule like a node: the link's start, or
+            # its end where only the end is on the ground.  The supports or the neighbouring links' nodes hold
+            # it: Newmark on any other point of the body (its centre of mass, say) would conflict with the
+            # body's kinematics, which trapezoidal steps do not forgive (a pendulum so treated goes unstable)
+            start_ground = model.spec.joints[ln.start].ground is not None
+            end_ground = model.spec.joints[ln.end].ground is not None
+            ends = ln.geom.positions(np.array([0.0, 1.0]))
+            chord = complex(ends[1] - ends[0])
+            offset = chord / model.L_ref if end_ground and not start_ground else 0j
+            self.body[k, :4] = (1.0, float(ln.kappa_angle(np.array([0.0]))[0]), offset.real, offset.imag)
         self._mass_args: tuple | None = None
         self._flow_args: tuple = ()
         self._tables()
@@ -276,6 +324,11 @@ class DynamicProblem:
             rows.append(bx.row)
             cols.append(6 * nl + bx.col)
             vals.append(bx.data)
+        nl6 = 6 * nl
+        self.fol = np.array([(r, nl6 + fx, nl6 + fy, i, e) for r, _, _, fx, fy, i, e, _ in m.follower_terms],
+                            dtype=np.int64).reshape(-1, 5)
+        self.fol_c = np.array([(cx, cy, phi0) for _, cx, cy, _, _, _, _, phi0 in m.follower_terms],
+                              dtype=float).reshape(-1, 3)
         ef = np.array(m.end_force_terms, dtype=float).reshape(-1, 4)
         self.ef_row, self.ef_link = ef[:, 0].astype(np.int64), ef[:, 1].astype(np.int64)
         self.ef_c = ef[:, 2:4]
@@ -302,7 +355,7 @@ class DynamicProblem:
                           bl.data.astype(float), bx_csr.indptr.astype(np.int64), bx_csr.indices.astype(np.int64),
                           bx_csr.data.astype(float), np.int64(nl), self.last.astype(np.int64),
                           self.ef_row, self.ef_link, np.ascontiguousarray(self.ef_c), self.interior,
-                          self.seg_col.astype(np.int64), np.int64(self.nr), np.int64(self.n))
+                          self.seg_col.astype(np.int64), np.int64(self.nr), np.int64(self.n), self.fol, self.fol_c)
         self._pattern()
 
     # ------------------------------------------------------------- evaluation
@@ -323,7 +376,7 @@ class DynamicProblem:
         tab = self.tableau
         return flow_dynamic(self.par, np.ascontiguousarray(self.starts(z)), self.aux, self.pload, beta, self.wnode,
                             self.inert, self.nsteps, tab.A, tab.b, float(alpha), sens, record, float(kv[0]), kv[1],
-                            stages)
+                            stages, self.body)
 
     def stage_shape(self) -> tuple[int, int, int, int]:
         """Shape of the stage arrays of :meth:`flow` (``kv``'s offsets, ``stages``)."""
@@ -358,7 +411,7 @@ class DynamicProblem:
                                np.array([m.slot_y for m in ms], np.int64), np.array([m.link for m in ms], np.int64),
                                np.array([m.end for m in ms], np.int64), self.last.astype(np.int64))
             self._flow_args = (self.par, self.seg_col.astype(np.int64), self.aux, self.pload, self.wnode, self.inert,
-                               self.nsteps, tab.A, tab.b)
+                               self.nsteps, tab.A, tab.b, self.body)
         mass = (np.ascontiguousarray(mass_beta, dtype=float).reshape(-1, 4),
                 np.ascontiguousarray(mass_load, dtype=float).reshape(-1, 2), *self._mass_args)
         return chord_iterations(z, lu[0], lu[1], int(max_iter), float(contraction), float(tol), self._flow_args, beta,
@@ -405,10 +458,25 @@ class DynamicProblem:
                 else:
                     vals.append((col_bl[nz][:, None] * jm.mass * alpha
                                  * S[self.last[jm.link], 2 + comp, :][None, :]).ravel())
+        if len(self.fol):
+            vals.append(self._follower_values(z, y1, S))
         v = np.concatenate(vals)
         if self.n <= DENSE_MAX:
             return G, np.bincount(self.flat, weights=v, minlength=self.n * self.n).reshape(self.n, self.n)
         return G, scipy.sparse.csc_matrix((v, (self.rows, self.cols)), shape=(self.n, self.n))
+
+    def _follower_values(self, z: np.ndarray, y1: np.ndarray, S: np.ndarray) -> np.ndarray:
+        """The follower terms' Jacobian values, in :meth:`_pattern`'s order: per term ``d/dfx``, ``d/dfy``, then
+        ``d/dpsi`` (one column at a start, through ``S[last, 0]`` the last segment's six at an end)."""
+        out = []
+        for (_r, fc, gc, i, e), (cx, cy, phi0) in zip(self.fol, self.fol_c, strict=True):
+            psi = float(y1[self.last[i], 0]) if e == 1 else float(z[6 * i])
+            cs, sn = np.cos(psi - phi0), np.sin(psi - phi0)
+            fx, fy = float(z[fc]), float(z[gc])
+            dpsi = -(cx * (-fx * sn - fy * cs) + cy * (fx * cs - fy * sn))
+            out.append([-(cx * cs + cy * sn), -(-cx * sn + cy * cs)])
+            out.append(dpsi * S[self.last[i], 0, :] if e == 1 else [dpsi])
+        return np.concatenate([np.asarray(o, dtype=float) for o in out])
 
     def segment_growth(self, alpha: float) -> float:
         """The largest ``k du`` over the segments, ``k^4 = L^3 mu alpha L/EI``: a step's inertia makes the
@@ -435,6 +503,15 @@ class DynamicProblem:
                 else:
                     rows.append(np.repeat(nz, N_STATE))
                     cols.append(np.tile(self.seg_col[self.last[jm.link]] + d, nz.size))
+        for r, fc, gc, i, e in self.fol:
+            rows.append(np.array([r, r]))
+            cols.append(np.array([fc, gc]))
+            if e == 1:
+                rows.append(np.full(N_STATE, r))
+                cols.append(self.seg_col[self.last[i]] + d)
+            else:
+                rows.append(np.array([r]))
+                cols.append(np.array([6 * i]))
         self.rows = np.concatenate(rows).astype(np.int64)
         self.cols = np.concatenate(cols).astype(np.int64)
         self.flat = self.rows * self.n + self.cols

@@ -35,6 +35,7 @@ __all__ = ["simulate", "iter_simulation", "warm_up_dynamics", "DEFAULT_SEGMENTS"
 DEFAULT_SEGMENTS = 4     # shooting segments per link (solver.segments overrides)
 DEFAULT_STEPS = 8        # Runge-Kutta steps per segment (solver.steps overrides)
 DEFAULT_INTEGRATOR = "rk4"  # its stage nodes carry the motion (solver.integrator overrides)
+RIGID_MIN_STEPS = 2      # integration steps of a rigid link at least (its mass at >= 3 nodes: Simpson's weights)
 MAX_NEWTON = 25          # iterations per time step
 CHORD_MAX = 12           # chord iterations (the last factorization) before Newton's own
 CHORD_CONTRACTION = 0.5  # ... each of which must shrink the residual at least this much
@@ -69,16 +70,24 @@ class _Setup:
     chord: tuple[float, Any] | None = None  # (alpha, LU) of the last full Newton iteration
     stage_weights: np.ndarray = field(default_factory=lambda: NO_STAGES)  # dyn.stage_weights() (stiffness damping)
     kinetic_weights: tuple[np.ndarray, np.ndarray] = field(default_factory=lambda: (np.zeros((0, 0)),) * 2)
+    followers: list[tuple[int, int, int, int, float]] = field(default_factory=list)
+    """Follower forces: ``(fx column, fy column, link, end, phi0)``, the force ``R(psi - phi0) (fx, fy)`` at
+    that link end (``psi`` its section angle; the columns the extras that hold the load's components)."""
 
 
-def _twin(spec: Spec) -> tuple[dict[str, Any], int, list[tuple[str, int]]]:
+def _twin(spec: Spec) -> tuple[dict[str, Any], int, list[tuple[str, int]], frozenset[int]]:
     """The forward spec of the same mechanism: time functions at their ``t = 0`` values, a zero force load at
-    every point mass (its inertia goes there), static solver options with the dynamics' discretization.
-    Returns it, the number of dynamic load entries, and the point masses as ``(joint, load index)``."""
+    every point mass (its inertia goes there), static solver options with the dynamics' discretization, and
+    every rigid link as a beam of its section (:class:`DynamicProblem` makes its flow rigid; its section
+    gives the mass and the self-weight). Returns it, the number of dynamic load entries, the point masses as
+    ``(joint, load index)`` and the indices of the rigid links."""
     assert spec.dynamics is not None
     data = spec.model_dump(mode="json", exclude_none=True)
     data["analysis"] = "forward"
     data.pop("dynamics", None)
+    rigid = frozenset(i for i, ln in enumerate(spec.links) if ln.rigid)
+    for i in rigid:
+        data["links"][i].pop("rigid", None)
     loads = [{k: v for k, v in ld.items() if k != "functions"} for ld in data.get("loads", [])]
     n_dyn = len(loads)
     masses: list[tuple[str, int]] = []
@@ -105,20 +114,18 @@ def _twin(spec: Spec) -> tuple[dict[str, Any], int, list[tuple[str, int]]]:
     opts["stability"] = False
     opts["stable_path"] = False
     opts["time_limit"] = spec.solver.time_limit
-    return data, n_dyn, masses
+    return data, n_dyn, masses, rigid
 
 
 def _setup(spec: Spec) -> _Setup:
     assert spec.dynamics is not None
-    twin, n_dyn, mass_loads = _twin(spec)
+    twin, n_dyn, mass_loads, rigid = _twin(spec)
     model = build_model(load_spec(twin))
     units, Lr, Fr = model.units, model.L_ref, model.F_ref
     for ln in model.links:
         if ln.line is not None and ln.line.pressure != 0.0:
             raise SpecError([(f"links[{ln.index}].line_load.normal", "a follower pressure is not supported in a "
                               "dynamic analysis yet")])
-    if model.follower_terms:
-        raise SpecError([("loads", "follower forces are not supported in a dynamic analysis yet")])
     from .._kernel import INTEGRATORS
 
     opts = model.spec.solver
@@ -127,10 +134,13 @@ def _setup(spec: Spec) -> _Setup:
         raise SpecError([("solver.integrator", "a dynamic analysis needs a Runge-Kutta integrator (its stage "
                           "nodes carry the motion), e.g. rk4 or dopri5")])
     nl = len(model.links)
-    disc = Discretization(tuple([int(opts.segments or DEFAULT_SEGMENTS)] * nl),
-                          tuple([int(opts.steps or DEFAULT_STEPS)] * nl), tuple(0.0 for _ in range(nl)), tab,
-                          tuple(ln.strain for ln in model.links) if any(any(ln.strain) for ln in model.links)
-                          else ())
+    segments, steps = int(opts.segments or DEFAULT_SEGMENTS), int(opts.steps or DEFAULT_STEPS)
+    # a rigid link: one segment (its flow is exact), at least two steps (its mass at three nodes or more has
+    # the rigid body's mass, centre and moment of inertia), no strain
+    strain = tuple((0.0, 0.0) if ln.index in rigid else ln.strain for ln in model.links)
+    disc = Discretization(tuple(1 if i in rigid else segments for i in range(nl)),
+                          tuple(max(RIGID_MIN_STEPS, steps) if i in rigid else steps for i in range(nl)),
+                          tuple(0.0 for _ in range(nl)), tab, strain if any(any(c) for c in strain) else ())
     static = problem_for(model, disc)
     K = len(static.seg_link)
     # masses per segment: mu = rho A L_ref^2 / F_ref, jr = rho I / F_ref (time in s)
@@ -164,7 +174,7 @@ def _setup(spec: Spec) -> _Setup:
             u = static.seg_u0[k] + (np.arange(n)[:, None] + tab.c[None, :]) * (float(static.seg_du[k]) / n)
             dens = ln.line.density(u)
             p[k, :n, :, 0], p[k, :n, :, 1] = dens.real, dens.imag
-    dyn = DynamicProblem(model, static, inert, masses, p, spec.dynamics.mass_lumping)
+    dyn = DynamicProblem(model, static, inert, masses, p, spec.dynamics.mass_lumping, rigid)
     # load values in time
     base = model.load_values.copy()
     functions: dict[int, TimeFunction] = {}
@@ -182,6 +192,8 @@ def _setup(spec: Spec) -> _Setup:
         if slot.field in fns:
             functions[k] = fns[slot.field]
         ji = jidx[slot.joint]
+        if slot.field in ("Fx", "Fy") and ld.follower:
+            continue  # (its work: st.followers, with the force turned)
         if slot.field in ("Fx", "Fy", "M"):
             end_at: tuple[int, int] | None = next(((ln.index, 0) for ln in model.links if ln.start == ji), next(
                 ((ln.index, 1) for ln in model.links if ln.end == ji), None))
@@ -191,29 +203,64 @@ def _setup(spec: Spec) -> _Setup:
             prescribed_joints.add(ji)
     prescribed_ends = [(ln.index, e) for ln in model.links for e, ji in ((0, ln.start), (1, ln.end))
                        if ji in prescribed_joints]
-    z0 = _initial_unknowns(spec, twin, model, static, dyn)
-    models = {ln.id: (model.links[ln.index].model if any(ln.strain) else "elastica")
-              + (", rotational inertia" if spec.dynamics.rotary_inertia else "") for ln in model.links}
+    z0 = _initial_unknowns(spec, twin, model, static, dyn, rigid)
+    models = {ln.id: ("rigid body" if ln.index in rigid else model.links[ln.index].model if any(ln.strain)
+                      else "elastica") + (", rotational inertia" if spec.dynamics.rotary_inertia else "")
+              for ln in model.links}
     weights = dyn.stage_weights() if spec.dynamics is not None and spec.dynamics.damping.stiffness > 0 else NO_STAGES
     c = static.par[:, 0][:, None] * dyn.wnode  # L w: every node's share of the link
     kinetic = (np.ascontiguousarray(0.5 * dyn.inert[:, :1] * c), np.ascontiguousarray(0.5 * dyn.inert[:, 1:2] * c))
+    if model.follower_terms:
+        _hold_followers(model, z0, base, functions)
+    nl6 = 6 * nl
+    followers = sorted({(nl6 + fx, nl6 + fy, i, e, phi0) for _, _, _, fx, fy, i, e, phi0 in model.follower_terms})
     return _Setup(spec, model, static, dyn, functions, base, force_slots, prescribed_ends, z0, mass_weight, models,
-                  stage_weights=weights, kinetic_weights=kinetic)
+                  stage_weights=weights, kinetic_weights=kinetic, followers=followers)
 
 
-def _initial_unknowns(spec: Spec, twin: dict[str, Any], model: Model, static: Problem, dyn: DynamicProblem
-                      ) -> np.ndarray:
+def _hold_followers(model: Model, z0: np.ndarray, base: np.ndarray, functions: dict[int, TimeFunction]) -> None:
+    """Set the follower forces' component extras in ``z0`` (n,) to their loads at ``t = 0`` (their rows
+    ``x = c + B_L w``; the initial state's own solve held the preload's, or none)."""
+    w0 = base.copy()
+    for k, fn in functions.items():
+        w0[k] = float(fn(0.0)) * model.slots[k].scale
+    bx = model.BX.tocsc()
+    nl6 = 6 * len(model.links)
+    for i, e in enumerate(model.extras):
+        if e.kind not in ("fx", "fy"):
+            continue
+        col = bx[:, i]
+        r, coef = int(col.indices[0]), float(col.data[0])  # (one row holds it: the force rows turn it, nonlinearly)
+        z0[nl6 + i] = (float(model.c[r]) + float((model.BL[r] @ w0)[0])) / coef
+
+
+def _same_layout(a: Discretization, b: Discretization, rigid: frozenset[int]) -> bool:
+    """Whether two discretizations lay out the compliant links' segments alike (a rigid link has one segment
+    in both)."""
+    flex = [i for i in range(len(a.segments)) if i not in rigid]
+    strain_a = [a.strain[i] if a.strain else (0.0, 0.0) for i in flex]
+    strain_b = [b.strain[i] if b.strain else (0.0, 0.0) for i in flex]
+    return (a.tableau == b.tableau and [a.segments[i] for i in flex] == [b.segments[i] for i in flex]
+            and [a.steps[i] for i in flex] == [b.steps[i] for i in flex] and strain_a == strain_b
+            and [a.shear[i] for i in flex] == [b.shear[i] for i in flex])
+
+
+def _initial_unknowns(spec: Spec, twin: dict[str, Any], model: Model, static: Problem, dyn: DynamicProblem,
+                      rigid: frozenset[int] = frozenset()) -> np.ndarray:
     """The unknowns (n,) of the initial state: a static solve of the mechanism under the preload (its own
-    model: a prescribed preload displacement is no constraint of the run), or the undeformed mechanism."""
+    model, with the rigid links rigid and the run's scales: a prescribed preload displacement is no constraint
+    of the run), or the undeformed mechanism."""
     assert spec.dynamics is not None
     nl = len(model.links)
     if spec.dynamics.preload:
-        pre_spec = {**twin, "loads": [ld.model_dump(mode="json", exclude_none=True) for ld in spec.dynamics.preload]}
-        pre_model = build_model(load_spec(pre_spec))
+        links = [dict(ln, rigid=True) if i in rigid else ln for i, ln in enumerate(twin["links"])]
+        pre_spec = {**twin, "links": links,
+                    "loads": [ld.model_dump(mode="json", exclude_none=True) for ld in spec.dynamics.preload]}
+        pre_model = build_model(load_spec(pre_spec), scales=(model.L_ref, model.EI_ref))
         res = solve_model(pre_model)
         if not res.converged or res._state is None:
             raise SpecError([("dynamics.preload", f"the static solve of the initial state failed: {res.message}")])
-        if res._state.disc != static.disc:
+        if not _same_layout(res._state.disc, static.disc, rigid):
             raise SpecError([("dynamics.preload", "the static solve of the initial state chose another "
                               "discretization; give solver.segments and solver.steps")])
         zs, src = res._state.z, problem_for(pre_model, res._state.disc)
@@ -421,6 +468,61 @@ class _Motion:
     strain_el: np.ndarray | None = None    # (K, nmax, s, 3) elastic m, N, V at every stage (stiffness damping)
     strain_rate: np.ndarray | None = None  # their rates
     past: list[tuple[float, np.ndarray]] = field(default_factory=list)  # the last (t, z) before t, newest last
+    body: _Bodies | None = None  # the rigid bodies' motion (None: no rigid links)
+
+
+@dataclass
+class _Bodies:
+    """The rigid links' motion, per segment (K,; only the rigid segments' entries are used): the rotation
+    ``theta`` from the undeformed shape and the reference point ``ref`` (K, 2) of
+    :attr:`DynamicProblem.body`, with their velocities and accelerations."""
+
+    theta: np.ndarray
+    ref: np.ndarray
+    omega: np.ndarray
+    v_ref: np.ndarray
+    alpha: np.ndarray
+    a_ref: np.ndarray
+
+
+def _body_position(dyn: DynamicProblem, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation (K,) and reference point (K, 2) of the rigid segments' bodies at the unknowns ``z`` (zeros
+    elsewhere)."""
+    s0 = dyn.starts(z)
+    flag = dyn.body[:, 0] != 0.0
+    theta = np.where(flag, s0[:, 0] - dyn.body[:, 1], 0.0)
+    c, s = np.cos(theta), np.sin(theta)
+    ox, oy = dyn.body[:, 2], dyn.body[:, 3]
+    ref = np.where(flag[:, None], np.stack([s0[:, 2] + c * ox - s * oy, s0[:, 3] + s * ox + c * oy], axis=-1), 0.0)
+    return theta, ref
+
+
+def _body_nodes(dyn: DynamicProblem, b: _Bodies, q: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> None:
+    """The rigid segments' node velocities and accelerations (in ``vel``, ``acc`` (K, nmax + 1, 3)) from their
+    bodies' motion: ``v = v_ref + omega k x d``, ``a = a_ref + alpha k x d - omega^2 d``, ``d = r - r_ref``."""
+    for k in np.flatnonzero(dyn.body[:, 0] != 0.0):
+        n = int(dyn.nsteps[k]) + 1
+        d = q[k, :n, :2] - b.ref[k]
+        w, al = float(b.omega[k]), float(b.alpha[k])
+        vel[k, :n, 0] = b.v_ref[k, 0] - w * d[:, 1]
+        vel[k, :n, 1] = b.v_ref[k, 1] + w * d[:, 0]
+        vel[k, :n, 2] = w
+        acc[k, :n, 0] = b.a_ref[k, 0] - al * d[:, 1] - w * w * d[:, 0]
+        acc[k, :n, 1] = b.a_ref[k, 1] + al * d[:, 0] - w * w * d[:, 1]
+        acc[k, :n, 2] = al
+
+
+def _set_body_step(dyn: DynamicProblem, b: _Bodies, nm: NewmarkStep) -> None:
+    """The step's Newmark data of the rigid bodies into ``dyn.body`` (in place: the compiled chord keeps it):
+    ``theta_k``, ``r_ref`` at ``k``, the ``beta`` of the rotation and of the reference point, and the angular
+    velocity as ``omega_0 + omega_1 (theta - theta_k)`` (Newmark's velocity update)."""
+    flag = dyn.body[:, 0] != 0.0
+    c1 = 2.0 / (nm.a2 * nm.dt)
+    c2 = 1.0 / nm.a2 - 1.0
+    w0 = b.omega + nm.dt * (1.0 - nm.a1) * b.alpha + nm.dt * nm.a1 * (-c1 * b.omega - c2 * b.alpha)
+    data = np.column_stack([b.theta, b.ref, nm.beta(b.omega, b.alpha), nm.beta(b.v_ref, b.a_ref), w0,
+                            np.full(dyn.K, nm.dt * nm.a1 * nm.c0)])
+    dyn.body[flag, 4:] = data[flag]
 
 
 _STORED = ("kinetic_x", "kinetic_y", "kinetic_rotation", "kinetic_masses", "strain", "gravity")
@@ -436,7 +538,8 @@ def _initial_motion(st: _Setup) -> _Motion:
     dyn = st.dyn
     z = st.z0
     pload = dyn.pload
-    if st.spec.dynamics is not None and not st.spec.dynamics.preload:
+    undeformed = st.spec.dynamics is not None and not st.spec.dynamics.preload
+    if undeformed:
         dyn.pload = np.zeros_like(pload)
     stiff = st.spec.dynamics is not None and st.spec.dynamics.damping.stiffness > 0
     stages = np.zeros(dyn.stage_shape()) if stiff else NO_STAGES
@@ -444,19 +547,58 @@ def _initial_motion(st: _Setup) -> _Motion:
         y1, _, nodes, integrals, _ = dyn.flow(z, dyn.zero_beta(), 0.0, sens=False, record=True, stages=stages)
     finally:
         dyn.pload = pload
+    if undeformed and pload.any():
+        # the dead load's potential in the undeformed state, on the stage quadrature of the steps: a flow under
+        # the load without bending or strain keeps the undeformed shape
+        par = dyn.par
+        dyn.par = par.copy()
+        dyn.par[:, [1, 5, 6]] = 0.0
+        try:
+            integrals[:, 1] = dyn.flow(z, dyn.zero_beta(), 0.0, sens=False)[3][:, 1]
+        finally:
+            dyn.par = par
     q = _node_state(nodes)
     mass_r = np.array([dyn.joint_position(z, y1, jm) for jm in dyn.masses]).reshape(-1, 2)
-    keys = {(i, e) for _, i, e, _ in st.force_slots} | set(st.prescribed_ends)
+    keys = {(i, e) for _, i, e, _ in st.force_slots} | set(st.prescribed_ends) | {(i, e) for _, _, i, e, _ in
+                                                                                 st.followers}
     vel, mass_v = _initial_velocities(st, q, mass_r)
     acc, mass_a = _initial_accelerations(st, q)
     assert st.spec.dynamics is not None
     sigma = st.spec.dynamics.damping.mass  # (Eq. 3.8's damping force acts from the start: a = F / m - sigma v)
     acc, mass_a = acc - sigma * vel, mass_a - sigma * mass_v
     # (the initial velocity field is a rigid-body motion: the strains start at rest)
+    bodies = _initial_bodies(st, z, q, vel, acc) if dyn.rigid else None
     return _Motion(0.0, z, y1, nodes, q, vel, acc, mass_r, mass_v, mass_a, _loads_at(st, 0.0),
                    {key: _end_values(dyn, z, y1, *key) for key in keys},
                    _energies(st, integrals, vel, mass_r, mass_v),
-                   strain_el=stages if stiff else None, strain_rate=np.zeros_like(stages) if stiff else None)
+                   strain_el=stages if stiff else None, strain_rate=np.zeros_like(stages) if stiff else None,
+                   body=bodies)
+
+
+def _initial_bodies(st: _Setup, z: np.ndarray, q: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> _Bodies:
+    """The rigid bodies at ``t = 0`` (their nodes' ``vel``, ``acc`` rewritten to match): the velocity of the
+    spec's rigid-body field (or rest), and the acceleration of that field's steady rotation (none at rest)."""
+    dyn = st.dyn
+    theta, ref = _body_position(dyn, z)
+    K = dyn.K
+    omega, v_ref, a_ref = np.zeros(K), np.zeros((K, 2)), np.zeros((K, 2))
+    spec = st.spec
+    assert spec.dynamics is not None
+    iv = spec.dynamics.initial_velocity
+    if iv is not None:
+        scale = st.model.units.length / st.model.L_ref
+        centre = velocity_centre(spec, iv)
+        assert centre is not None
+        cx, cy = centre[0] * scale, centre[1] * scale
+        w = iv.omega
+        omega[:] = w
+        v_ref[:, 0] = iv.vx * scale - w * (ref[:, 1] - cy)
+        v_ref[:, 1] = iv.vy * scale + w * (ref[:, 0] - cx)
+        a_ref[:, 0] = -w * w * (ref[:, 0] - cx)
+        a_ref[:, 1] = -w * w * (ref[:, 1] - cy)
+    b = _Bodies(theta, ref, omega, v_ref, np.zeros(K), a_ref)
+    _body_nodes(dyn, b, q, vel, acc)
+    return b
 
 
 def _initial_velocities(st: _Setup, q: np.ndarray, mass_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -491,7 +633,8 @@ def _initial_accelerations(st: _Setup, q: np.ndarray) -> tuple[np.ndarray, np.nd
     unbalanced only at its joint, so it accelerates the masses there: the link end nodes and the point
     mass, together; released undeformed under gravity, every mass but at the grounds falls freely at first.
     (A moment that jumps is left out: its rotational acceleration would need the rotary
-    inertia of the end nodes, and the average acceleration start of zero is only first-order wrong.)"""
+    inertia of the end nodes, and the average acceleration start of zero is only first-order wrong; so is a
+    force that jumps at the end of a rigid link, which accelerates the whole body.)"""
     dyn, model, spec = st.dyn, st.model, st.spec
     assert spec.dynamics is not None
     acc = np.zeros_like(q)
@@ -524,8 +667,8 @@ def _initial_accelerations(st: _Setup, q: np.ndarray) -> tuple[np.ndarray, np.nd
             for n, jm in enumerate(dyn.masses):
                 if (model.links[jm.link].start if jm.end == 0 else model.links[jm.link].end) == ji:
                     d += st.mass_weight[n]
-        if not d.any():
-            continue
+        if not d.any() or any(ln.index in dyn.rigid and ji in (ln.start, ln.end) for ln in model.links):
+            continue  # (at a rigid body's end the released force moves the whole body: left out, as moments)
         ends = [(int(dyn.first[ln.index]), 0) for ln in model.links if ln.start == ji] + [
             (int(dyn.last[ln.index]), int(dyn.nsteps[dyn.last[ln.index]])) for ln in model.links if ln.end == ji]
         m_nodes = sum(float(dyn.par[k, 0] * dyn.inert[k, 0] * dyn.wnode[k, j]) for k, j in ends)
@@ -569,6 +712,8 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     w = _loads_at(st, t_new)
     mass_beta = np.concatenate([nm.beta(mo.mass_v, mo.mass_a), mo.mass_r], axis=-1)
     kv = _kelvin_voigt(st, mo, nm.dt)
+    if mo.body is not None:
+        _set_body_step(dyn, mo.body, nm)
     z, conv, its, res, rec = _newton(st, _predicted(mo, t_new), beta, nm.alpha, w, mass_beta, tol, kv)
     if not conv and mo.past:
         z, conv, its2, res, rec = _newton(st, mo.z, beta, nm.alpha, w, mass_beta, tol, kv)
@@ -586,6 +731,13 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     y1, nodes, integrals = rec
     q = _node_state(nodes)
     vel, acc = nm.update(q, mo.q, mo.vel, mo.acc)
+    if mo.body is not None:
+        was = mo.body
+        theta, ref = _body_position(dyn, z)
+        omega, alpha_b = nm.update(theta, was.theta, was.omega, was.alpha)
+        v_ref, a_ref = nm.update(ref, was.ref, was.v_ref, was.a_ref)
+        mo.body = _Bodies(theta, ref, omega, v_ref, alpha_b, a_ref)
+        _body_nodes(dyn, mo.body, q, vel, acc)
     r = np.array([dyn.joint_position(z, y1, jm) for jm in dyn.masses]).reshape(-1, 2)
     mass_v, mass_a = nm.update(r, mo.mass_r, mo.mass_v, mo.mass_a)
     mo.dissipated += _mass_damping_work(st, sigma, mo, q, vel, r, mass_v)
@@ -607,10 +759,21 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     for key in st.prescribed_ends:
         a, b = mo.ends[key], ends[key]
         mo.work_prescribed += float(0.5 * (a[3:] + b[3:]) @ (b[:3] - a[:3])) * scale
+    for fc, gc, i, e, phi0 in st.followers:  # (trapezoidal, with the force turned with the section at both ends)
+        a, b = mo.ends[(i, e)], ends[(i, e)]
+        f_a = _turned(mo.z[fc], mo.z[gc], float(a[2]) - phi0)
+        f_b = _turned(z[fc], z[gc], float(b[2]) - phi0)
+        mo.work_loads += float(0.5 * (f_a + f_b) @ (b[:2] - a[:2])) * scale
     mo.past = [*mo.past[-(PREDICTOR_ORDER - 1):], (mo.t, mo.z)] if PREDICTOR_ORDER > 1 else []
     mo.t, mo.z, mo.y1, mo.nodes, mo.q, mo.mass_r, mo.w, mo.ends = t_new, z, y1, nodes, q, r, w, ends
     mo.energy = _energies(st, integrals, mo.vel, r, mo.mass_v)
     return True, its, res
+
+
+def _turned(fx: float, fy: float, angle: float) -> np.ndarray:
+    """``R(angle) (fx, fy)``: a follower force's components in the global frame."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * fx - s * fy, s * fx + c * fy])
 
 
 def _kelvin_voigt(st: _Setup, mo: _Motion, dt: float) -> tuple[float, np.ndarray]:
@@ -791,6 +954,10 @@ def _chosen(spec: Spec) -> str:
     assert dyn is not None
     damp = dyn.damping
     parts = [f"link mass at the nodes with {'Gregory' if dyn.mass_lumping == 'gregory' else 'trapezoidal'} weights"]
+    rigid = [ln.id for ln in spec.links if ln.rigid]
+    if rigid:
+        parts.append(f"{len(rigid)} rigid bod{'y' if len(rigid) == 1 else 'ies'} ({', '.join(rigid[:6])}"
+                     f"{', ...' if len(rigid) > 6 else ''})")
     if damp.mass or damp.stiffness:
         parts.append(f"Rayleigh damping (mass {damp.mass:g} 1/s, stiffness {damp.stiffness:g} s)")
     return "; " + ", ".join(parts)

@@ -52,7 +52,7 @@ def mutate(rng: np.random.Generator, base: dict) -> tuple[dict, list[str]]:
     spec = copy.deepcopy(base)
     done = []
     for _ in range(int(rng.integers(1, 4))):
-        kind = rng.choice(["number", "load", "mass", "time", "newmark", "model", "velocity", "damping"])
+        kind = rng.choice(["number", "load", "mass", "time", "newmark", "model", "velocity", "damping", "rigid"])
         if kind == "number":
             paths = [p for p in _numbers(spec) if "time" not in p]
             path = paths[int(rng.integers(len(paths)))]
@@ -69,8 +69,11 @@ def mutate(rng: np.random.Generator, base: dict) -> tuple[dict, list[str]]:
             value: Any = rng.choice([f"{rng.normal():.3g}*sin({rng.uniform(1, 50):.3g}*t)", "min(t, 0.01)*1e3",
                                      {"t": [0, 0.01, 0.02], "value": [0, float(rng.normal()), 0]}, "log(t - 1)",
                                      "exp(1e3*t)", float(rng.normal())])
-            spec.setdefault("loads", []).append({"joint": joint, field: value})
-            done.append(f"load {joint}.{field} = {value}")
+            load = {"joint": joint, field: value}
+            if field != "M" and rng.random() < 0.3:
+                load["follower"] = True  # (turns with the joint's section; refused at a ground)
+            spec.setdefault("loads", []).append(load)
+            done.append(f"load {load}")
         elif kind == "mass":
             j = spec["joints"][int(rng.integers(len(spec["joints"])))]
             j["mass"] = float(rng.choice([0.0, 1e-6, 0.01, 1.0, 1e3]))
@@ -86,6 +89,12 @@ def mutate(rng: np.random.Generator, base: dict) -> tuple[dict, list[str]]:
             spec["dynamics"]["damping"] = {"mass": float(rng.choice([0.0, 0.5, 50.0])),
                                            "stiffness": float(rng.choice([0.0, 1e-5, 1e-3, 0.1, 10.0, -1.0, 1e4]))}
             done.append(f"damping {spec['dynamics']['damping']}")
+        elif kind == "rigid":
+            link = spec["links"][int(rng.integers(len(spec["links"])))]
+            link["rigid"] = True
+            if rng.random() < 0.2:
+                link.pop("section", None)  # (a rigid body without its mass: refused)
+            done.append(f"rigid {link['id']}")
         elif kind == "velocity":
             joints = [j["id"] for j in spec["joints"]]
             iv = {"vx": float(rng.choice([0.0, 0.1, -3.0, 1e8])), "vy": float(rng.choice([0.0, 0.2, 1e-12])),

@@ -293,6 +293,23 @@ def test_reactions_balance_the_motion_of_a_rigidly_hanging_weight():
     assert max(hist.energy["kinetic_y"]) < 1e-12 * hist.energy["strain"][0]
 
 
+def test_a_rod_released_undeformed_under_gravity_starts_with_its_weights_potential():
+    # a cantilever raised 1 m and released straight under its weight: the first frame's gravity energy is
+    # rho A L g y (the weight at its height; it was 0, leaving the balance off by it), and the energy then
+    # equals it plus the strain and kinetic energy the fall gives
+    y0, g = 1.0, 9.81
+    spec = cantilever(0.3 * T1, T1 / 200, gravity=[0.0, -g])
+    for j in spec["joints"]:
+        j["y"] = y0
+    hist = simulate(spec)
+    assert hist.completed, hist.message
+    weight_energy = RHO_A * L * g * y0
+    assert hist.energy["gravity"][0] == pytest.approx(weight_energy, rel=1e-12)
+    drop = weight_energy - min(hist.energy["gravity"])
+    assert drop > 0.0
+    assert np.max(np.abs(hist.energy["balance_error"])) < 1e-3 * drop
+
+
 def test_adaptive_steps_meet_their_tolerance():
     # the local error estimate drives the steps: a tighter tol takes more steps and leaves only the mass
     # lumping's error (the trapezoidal one's 0.45 / N^2, N = 32 nodes) in the first frequency
