@@ -45,6 +45,7 @@ STEP_DZ = 0.1           # largest predicted change of any unknown per load step 
 LOCATE_DZ = 1e-4        # a stability loss that persists at a step of this predicted change is a critical point
 MIN_STEP_DZ = 1e-11     # a step below this predicted change that still fails: no equilibrium ahead
 MAX_STABLE_STEPS = 600  # load steps (accepted or not) of the re-trace
+CRITICAL_AHEAD = 20     # load steps' time a first critical point's location and branch switch is taken to need
 LOCATE_ITERS = 60
 BACKTRACK_STEPS = 12    # doublings of the step back along the branch to bracket the critical point
 LOCATE_LAM_TOL = 1e-13
@@ -156,9 +157,18 @@ def follow_stable_path(run, prob: Problem, z0: np.ndarray, lam_end: float = 1.0)
     dlam = min(STABLE_DLAM0, STEP_DZ / tmax)
     attempts = 0
     last: IterationResult | None = None
+    # under a time limit, a load step starts only if the longest so far still fits, and a critical point is
+    # located (a bisection of ~15 solves and stability tests, then the branch switch) only if the longest
+    # location so far (or CRITICAL_AHEAD load steps) fits
+    longest = critical = 0.0
+    started = time.perf_counter()
     while lam < lam_end:
         attempts += 1
-        if time.perf_counter() > run.t_end:
+        now = time.perf_counter()
+        if attempts > 1:
+            longest = max(longest, now - started)
+        started = now
+        if now + longest > run.t_end:
             report.notes.append(f"stable path-following reached the time limit at load factor {lam:.6g}")
             break
         if attempts > MAX_STABLE_STEPS:
@@ -188,9 +198,16 @@ def follow_stable_path(run, prob: Problem, z0: np.ndarray, lam_end: float = 1.0)
             if dlam * tmax > LOCATE_DZ:
                 dlam *= 0.5
                 continue
+            t_crit = time.perf_counter()
+            if t_crit + max(critical, CRITICAL_AHEAD * longest) > run.t_end:
+                report.notes.append(f"stable path-following reached the time limit at load factor {lam:.6g}, "
+                                    "before locating the critical point ahead")
+                break
             cp = _locate(run, prob, z, lam, t, r.z, target, mid_tol)
             report.critical.append(cp)
             switched = _switch(run, prob, cp, z, t, lam, mid_tol)
+            critical = max(critical, time.perf_counter() - t_crit)
+            started = time.perf_counter()  # (the location is not a load step)
             if switched is None:
                 report.notes.append(f"{cp.kind} point at load factor {cp.lam:.10g}: no stable branch found next "
                                     f"to it; the equilibrium reported is unstable")

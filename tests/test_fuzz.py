@@ -101,6 +101,18 @@ def test_equilibrium_check_sees_a_missing_load():
     assert abs(b["fy"]) > b["allowed_f"]
 
 
+def test_the_stable_path_retrace_stops_within_its_time_limit():
+    # seed 7, case 1966 (session 9): a heavy strip of a wild Fourier shape whose continuation lands on an
+    # unstable equilibrium; its stable re-trace checked the clock only at its load steps' start, without
+    # looking ahead, and located a critical point (~15 solves and stability tests, then the branch switch:
+    # 2-3 s) unchecked: 6.65 s against time_limit 6 s
+    spec = copy.deepcopy(fuzz.make_case(7, 1966).spec)
+    spec["solver"] = {**spec.get("solver", {}), "time_limit": 6.0}
+    out = fuzz.evaluate(spec)
+    assert "overrun" not in out["defects"], out
+    assert "time limit" in out["message"], out
+
+
 @pytest.mark.parametrize("limit", [3.0])
 def test_an_expensive_solve_stops_within_its_time_limit(limit):
     # seed 1, case 64 (CI, session 5): a 100-link chain with 64 segments per link (25,850 unknowns, band
