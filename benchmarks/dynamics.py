@@ -632,11 +632,15 @@ def case2(repeats: int, quick: bool) -> list[dict]:
 
 
 # --------------------------------------------------------------------------- case 3
+FOURBAR_MODELS = (("compliant", "ch4_ex5_fourbar"), ("rigid", "ch4_ex5_fourbar_rigid"))
+"""Case 3's mechanisms: the example as the thesis gives it, and with its steel crank and follower rigid bodies."""
+
+
 def case3(repeats: int, quick: bool) -> list[dict]:
-    """Case 3: the four-bar's 1.2 s at the ``FOURBAR_DT`` steps."""
-    fb = json.loads((EXAMPLES / "ch4_ex5_fourbar.json").read_text())
+    """Case 3: the four-bar's 1.2 s at the ``FOURBAR_DT`` steps, with compliant and with rigid crank and follower."""
     rows = []
-    for dt in (FOURBAR_DT[:1] if quick else FOURBAR_DT):
+    for (model, name), dt in itertools.product(FOURBAR_MODELS, FOURBAR_DT[:1] if quick else FOURBAR_DT):
+        fb = json.loads((EXAMPLES / f"{name}.json").read_text())
         spec = copy.deepcopy(fb)
         spec["dynamics"]["time"]["step"] = dt
         spec["dynamics"]["time"]["output_every"] = max(1, int(round(0.01 / dt)))
@@ -644,11 +648,12 @@ def case3(repeats: int, quick: bool) -> list[dict]:
         en = hist.energy
         work = float(en["work_loads"][-1] + en["work_prescribed"][-1]) if len(en) else math.nan
         bal = float(en["balance_error"][-1]) if len(en) else math.nan
-        rows.append({"kind": "case3", "dt": dt, "end": spec["dynamics"]["time"]["end"], "status": hist.status,
+        rows.append({"kind": "case3", "model": model, "dt": dt, "end": spec["dynamics"]["time"]["end"],
+                     "status": hist.status,
                      "steps": hist.steps, **_time_stats(times), "work_J": work, "balance_error_J": bal,
                      "balance_relative": bal / work if work else math.nan,
-                     "unknowns": hist.message.split("; ")[-1] if hist.completed else hist.message})
-        _log(f"  four-bar dt {dt:g}: {rows[-1]['wall_s']:.2f} s, balance {bal:.3g} J of {work:.4g} J")
+                     "unknowns": hist.unknowns, "message": hist.message})
+        _log(f"  four-bar ({model}) dt {dt:g}: {rows[-1]['wall_s']:.2f} s, balance {bal:.3g} J of {work:.4g} J")
     return rows
 
 
@@ -843,12 +848,14 @@ def case2_table(rows: list[dict]) -> list[str]:
 
 def case3_table(rows: list[dict]) -> list[str]:
     """Markdown rows of case 3."""
-    out = ["| dt (s) | steps | wall s, median (min) | calls | applied work (J) | energy balance error (J) | "
-           "relative to the work | status |", "|---|---|---|---|---|---|---|---|"]
+    out = ["| crank and follower | dt (s) | steps | unknowns per step | wall s, median (min) | calls | "
+           "applied work (J) | energy balance error (J) | relative to the work | status |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r["kind"] == "case3":
-            out.append(f"| {r['dt']:g} | {r['steps']} | {_s(r)} | {r['reps']} | {r['work_J']:.2f} | "
-                       f"{r['balance_error_J']:+.3f} | {r['balance_relative']:+.2%} | {r['status']} |")
+            out.append(f"| {r.get('model', 'compliant')} | {r['dt']:g} | {r['steps']} | {r['unknowns']} | {_s(r)} | "
+                       f"{r['reps']} | {r['work_J']:.2f} | {r['balance_error_J']:+.3f} | {r['balance_relative']:+.2%} "
+                       f"| {r['status']} |")
     return out
 
 
@@ -894,7 +901,7 @@ def targets(rows: list[dict]) -> list[str]:
                        f"**{'met' if ok else 'not met'}** ({r['best_peer']} {r[r['best_peer']]['wall_s']:.3f} s "
                        f"against cmech {r['cmech']['wall_s']:.3f} s: {_x(r['ratio'])})")
     for r in rows:
-        if r["kind"] == "case3" and r["dt"] == FOURBAR_DT[0]:
+        if r["kind"] == "case3" and r["dt"] == FOURBAR_DT[0] and r.get("model", "compliant") == "compliant":
             ok = r["status"] == "completed" and r["wall_min_s"] < FOURBAR_TARGET_S
             out.append(f"- four-bar 1.2 s in under {FOURBAR_TARGET_S:g} s of wall time (the example's dt "
                        f"{r['dt']:g} s): **{'met' if ok else 'not met'}** ({r['wall_min_s']:.2f} s min, "
@@ -1067,7 +1074,8 @@ def method_lines() -> list[str]:
         "against each method's finest run; periods from the two-mode fit of `tests/dynamics` (the first mode and "
         "6.27 times it).",
         "- Case 3: `examples/ch4_ex5_fourbar.json` as it is (8x8 nodes per link, sigma 0), dt 0.001 and 0.0005 s, "
-        "the energy balance error (T + U - T0 - U0 - work) at 1.2 s.",
+        "the energy balance error (T + U - T0 - U0 - work) at 1.2 s; and `examples/ch4_ex5_fourbar_rigid.json`, "
+        "the same with the steel crank and follower rigid bodies (one segment each, the coupler as before).",
     ]
 
 
@@ -1162,8 +1170,9 @@ def reading(rows: list[dict]) -> list[str]:
     fb = [r for r in rows if r["kind"] == "case3"]
     if fb:
         out.append("- Case 3: the four-bar's 1.2 s take " + ", ".join(
-            f"{r['wall_min_s']:.2f} s at dt {r['dt']:g} s (energy balance {r['balance_relative']:+.2%} of the work)"
-            for r in fb) + f"; the target is under {FOURBAR_TARGET_S:g} s.")
+            f"{r['wall_min_s']:.2f} s at dt {r['dt']:g} s with {r.get('model', 'compliant')} crank and follower "
+            f"(energy balance {r['balance_relative']:+.2%} of the work)" for r in fb)
+            + f"; the target is under {FOURBAR_TARGET_S:g} s (the compliant example's).")
     for p in (r for r in rows if r["kind"] == "profile"):
         top = {e["function"].split("(")[-1].rstrip(")"): e for e in p["top"]}
         parts = [f"{name} {top[name]['tottime_s'] / p['total_s']:.0%}" for name in

@@ -725,7 +725,9 @@ def balance(spec: dict, res: Any) -> dict[str, float]:
     deformed positions, formulas by the spec's own parser) and the follower pressures (``P (-dy, dx)`` over
     the deformed link: exact from its end points).  The sums may be off by
 
-    - ``EQ_REL`` times the sum of the magnitudes of their terms (rounding, the Newton residual);
+    - ``EQ_REL`` times the sum of the magnitudes of their terms (rounding), and the result's own Newton
+      residual (scaled: times ``F_ref`` and ``F_ref L_ref``) once per joint, whose rows the sums combine (the
+      iteration stops at a residual that grows with tol: 1e-5 at tol 1e-2);
     - ``EQ_FLOOR`` times the solver's own scales ``F_ref = EI_ref / L_ref^2`` and ``F_ref`` times the size
       of the mechanism (rounding when the loads are zero or tiny);
     - the quadrature error of the check's own integrals (Simpson's rule on the samples against the
@@ -835,8 +837,10 @@ def balance(spec: dict, res: Any) -> dict[str, float]:
     l_ref = model.L_ref / model.units.length
     size = max([l_ref] + [max(abs(j.x), abs(j.y)) for j in res.joints])
     tol = res.tol
-    allowed_f = EQ_REL * fs + EQ_FLOOR * force_ref + quad_f + tol * turning
-    allowed_m = EQ_REL * ms + EQ_FLOOR * force_ref * size + quad_m + tol * (size + l_ref) * moving
+    resid = len(res.joints) * float(res.residual) if res.residual is not None and math.isfinite(res.residual) else 0.0
+    allowed_f = EQ_REL * fs + EQ_FLOOR * force_ref + quad_f + tol * turning + resid * force_ref
+    allowed_m = (EQ_REL * ms + EQ_FLOOR * force_ref * size + quad_m + tol * (size + l_ref) * moving
+                 + resid * force_ref * l_ref)
     if model.spec.solver.integrator.startswith("series"):
         # the power series (App. D) takes m from the derivative of the truncated series of psi, and x, y from
         # its own series: the moment balance holds to the truncation error (within tol), not to rounding as

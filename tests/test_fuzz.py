@@ -101,6 +101,20 @@ def test_equilibrium_check_sees_a_missing_load():
     assert abs(b["fy"]) > b["allowed_f"]
 
 
+def test_equilibrium_check_allows_the_newton_residual_of_a_loose_tol():
+    # seed 8, case 4970 (session 9): a cantilever at tol 1e-2 converges with residual 4.7e-6 (its target is
+    # 1e-5); its moment balance is off by that residual times M_ref (4.3e-5 N m), which the check allowed
+    # only at 1e-6 of the moment scale; at tol 1e-8 the same cantilever balances to 1.5e-11 N m
+    spec = copy.deepcopy(fuzz.make_case(8, 4970).spec)
+    out = fuzz.evaluate(spec)
+    assert out["outcome"] == "converged" and out["defects"] == [], out
+    from solver import solve
+
+    spec["solver"]["tol"] = 1e-8
+    b = fuzz.balance(spec, solve(copy.deepcopy(spec)))
+    assert abs(b["mz"]) < 1e-3 * b["allowed_m"] or abs(b["mz"]) < 1e-10 * b["moment_scale"]
+
+
 def test_the_stable_path_retrace_stops_within_its_time_limit():
     # seed 7, case 1966 (session 9): a heavy strip of a wild Fourier shape whose continuation lands on an
     # unstable equilibrium; its stable re-trace checked the clock only at its load steps' start, without
