@@ -60,6 +60,19 @@ def test_frames_stream_in_order_then_the_summary(client):
         assert got["links"]["rod"]["M"] == pytest.approx(ref["links"]["rod"]["M"], rel=1e-6, abs=1e-9)
 
 
+def test_rigid_bodies_stream_like_any_mechanism(client):
+    spec = json.loads((EXAMPLES / "ch4_ex5_fourbar_rigid.json").read_text())
+    spec["dynamics"]["time"].update(end=0.05, output_every=10)
+    with client.stream("POST", "/api/simulate", json=spec) as r:
+        assert r.status_code == 200
+        *frames, summary = lines_of(r)
+    assert summary["status"] == "completed", summary
+    assert "2 rigid bodies (crank, follower)" in summary["message"]
+    assert len(frames) == 6 and all(set(f) == FRAME for f in frames)
+    ref = simulate(spec).frames[-1]
+    assert frames[-1]["joints"]["C"] == pytest.approx(ref.joints["C"], abs=1e-9)
+
+
 def test_a_static_spec_is_422_naming_analysis(client):
     r = client.post("/api/simulate", json=sixbar())
     assert r.status_code == 422 and r.headers["content-type"] == "application/json"
