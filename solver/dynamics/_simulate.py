@@ -577,7 +577,8 @@ def _initial_motion(st: _Setup) -> _Motion:
 
 def _initial_bodies(st: _Setup, z: np.ndarray, q: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> _Bodies:
     """The rigid bodies at ``t = 0`` (their nodes' ``vel``, ``acc`` rewritten to match): the velocity of the
-    spec's rigid-body field (or rest), and the acceleration of that field's steady rotation (none at rest)."""
+    spec's rigid-body field (or rest), and the acceleration of that field's steady rotation (none at rest),
+    which :func:`_start_bodies` then replaces by what the loads give."""
     dyn = st.dyn
     theta, ref = _body_position(dyn, z)
     K = dyn.K
@@ -599,6 +600,34 @@ def _initial_bodies(st: _Setup, z: np.ndarray, q: np.ndarray, vel: np.ndarray, a
     b = _Bodies(theta, ref, omega, v_ref, np.zeros(K), a_ref)
     _body_nodes(dyn, b, q, vel, acc)
     return b
+
+
+def _start_bodies(st: _Setup, mo: _Motion, t1: float, sigma: float, tol: float) -> None:
+    """The rigid bodies' accelerations at ``t = 0`` (in ``mo``, their nodes' too) from a first step to ``t1`` by
+    Newmark's ``(a1, a2) = (1, 1)`` rule, whose end state does not depend on the start's accelerations: its
+    acceleration ``a(t1) = a(0) + O(t1)`` is what the supports and the neighbours let a released load or the
+    weight give a body (a pendulum released at an angle), which no rule at one joint gives.  Where that step
+    does not converge, the start keeps the accelerations it has."""
+    assert mo.body is not None
+    dyn, b = st.dyn, mo.body
+    nm = NewmarkStep(t1, 1.0, 1.0, sigma)
+    _set_body_step(dyn, b, nm)
+    beta = np.concatenate([nm.beta(mo.vel, mo.acc), mo.q], axis=-1)
+    mass_beta = np.concatenate([nm.beta(mo.mass_v, mo.mass_a), mo.mass_r], axis=-1)
+    try:
+        z, conv, _, _, _ = _newton(st, mo.z, beta, nm.alpha, _loads_at(st, t1), mass_beta, tol,
+                                   _kelvin_voigt(st, mo, t1))
+    except _LoadNotFinite:
+        return
+    if not conv:
+        return
+    theta, ref = _body_position(dyn, z)
+    _, alpha1 = nm.update(theta, b.theta, b.omega, b.alpha)
+    _, a1 = nm.update(ref, b.ref, b.v_ref, b.a_ref)
+    rigid = dyn.body[:, 0] != 0.0
+    mo.body = _Bodies(b.theta, b.ref, b.omega, b.v_ref, np.where(rigid, alpha1, 0.0),
+                      np.where(rigid[:, None], a1, 0.0))
+    _body_nodes(dyn, mo.body, mo.q, mo.vel, mo.acc)
 
 
 def _initial_velocities(st: _Setup, q: np.ndarray, mass_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -873,6 +902,9 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
     deadline = t_wall + spec.solver.time_limit if spec.solver.time_limit else math.inf
     tol = RESIDUAL_FACTOR * spec.solver.tol
     mo = _initial_motion(st)
+    if mo.body is not None:
+        with small_system_threads(dyn.n):
+            _start_bodies(st, mo, tg.step if tg.tol is not None else tg.end / tg.steps, sigma, tol)
     energy = {**mo.energy, "work_loads": 0.0, "work_prescribed": 0.0, "dissipated": 0.0, "balance_error": 0.0}
     total0 = _total(mo.energy)
     n_steps = tg.steps

@@ -62,10 +62,11 @@ def test_compound_pendulum_period_equals_the_elliptic_integral(reversed_link: bo
     assert "rigid body" in hist.models["rod"]
     periods = _periods(hist)
     assert periods.size == 1
-    # average acceleration's elongation (omega dt)^2 / 12 is 2e-5 at T/400 (measured 1.6e-5)
+    # average acceleration's elongation (omega dt)^2 / 12 is 2e-5 at T/400 (measured 2.0e-5)
     assert abs(periods[0] / PERIOD - 1.0) < 1e-4
-    # the energy (kinetic + gravity, from the undeformed start's own potential) is kept within O(dt^2)
-    assert np.max(np.abs(hist.energy["balance_error"])) < 1e-4 * MASS * G * L / 2
+    # the energy (kinetic + gravity, from the undeformed start's own potential) is kept within O(dt^2): the
+    # body starts with the acceleration a first (1, 1) step gives it (measured 5.9e-6; 3.3e-5 starting at 0)
+    assert np.max(np.abs(hist.energy["balance_error"])) < 2e-5 * MASS * G * L / 2
 
 
 def test_pendulum_energy_error_falls_with_the_square_of_the_step() -> None:
