@@ -14,7 +14,7 @@ import functools
 import math
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -512,6 +512,22 @@ def _body_nodes(dyn: DynamicProblem, b: _Bodies, q: np.ndarray, vel: np.ndarray,
         acc[k, :n, 2] = al
 
 
+def _moved_bodies(dyn: DynamicProblem, nm: NewmarkStep, b: _Bodies, z: np.ndarray) -> _Bodies:
+    """The bodies ``b`` after the step ``nm`` to the unknowns ``z``: their positions there, and Newmark's
+    velocities and accelerations."""
+    theta, ref = _body_position(dyn, z)
+    omega, alpha = nm.update(theta, b.theta, b.omega, b.alpha)
+    v_ref, a_ref = nm.update(ref, b.ref, b.v_ref, b.a_ref)
+    return _Bodies(theta, ref, omega, v_ref, alpha, a_ref)
+
+
+def _history(nm: NewmarkStep, mo: _Motion) -> tuple[np.ndarray, np.ndarray]:
+    """The step's Newmark data from ``mo``: the nodes' ``beta`` and positions (K, nmax + 1, 6) and the point
+    masses' (masses, 4)."""
+    return (np.concatenate([nm.beta(mo.vel, mo.acc), mo.q], axis=-1),
+            np.concatenate([nm.beta(mo.mass_v, mo.mass_a), mo.mass_r], axis=-1))
+
+
 def _set_body_step(dyn: DynamicProblem, b: _Bodies, nm: NewmarkStep) -> None:
     """The step's Newmark data of the rigid bodies into ``dyn.body`` (in place: the compiled chord keeps it):
     ``theta_k``, ``r_ref`` at ``k``, the ``beta`` of the rotation and of the reference point, and the angular
@@ -587,16 +603,10 @@ def _initial_bodies(st: _Setup, z: np.ndarray, q: np.ndarray, vel: np.ndarray, a
     assert spec.dynamics is not None
     iv = spec.dynamics.initial_velocity
     if iv is not None:
-        scale = st.model.units.length / st.model.L_ref
-        centre = velocity_centre(spec, iv)
-        assert centre is not None
-        cx, cy = centre[0] * scale, centre[1] * scale
-        w = iv.omega
+        v, w, centre = _velocity_field(st)
         omega[:] = w
-        v_ref[:, 0] = iv.vx * scale - w * (ref[:, 1] - cy)
-        v_ref[:, 1] = iv.vy * scale + w * (ref[:, 0] - cx)
-        a_ref[:, 0] = -w * w * (ref[:, 0] - cx)
-        a_ref[:, 1] = -w * w * (ref[:, 1] - cy)
+        v_ref = _field_at(v, w, centre, ref)
+        a_ref = -w * w * (ref - centre)  # (the field's steady rotation)
     b = _Bodies(theta, ref, omega, v_ref, np.zeros(K), a_ref)
     _body_nodes(dyn, b, q, vel, acc)
     return b
@@ -612,8 +622,7 @@ def _start_bodies(st: _Setup, mo: _Motion, t1: float, sigma: float, tol: float) 
     dyn, b = st.dyn, mo.body
     nm = NewmarkStep(t1, 1.0, 1.0, sigma)
     _set_body_step(dyn, b, nm)
-    beta = np.concatenate([nm.beta(mo.vel, mo.acc), mo.q], axis=-1)
-    mass_beta = np.concatenate([nm.beta(mo.mass_v, mo.mass_a), mo.mass_r], axis=-1)
+    beta, mass_beta = _history(nm, mo)
     try:
         z, conv, _, _, _ = _newton(st, mo.z, beta, nm.alpha, _loads_at(st, t1), mass_beta, tol,
                                    _kelvin_voigt(st, mo, t1))
@@ -621,12 +630,8 @@ def _start_bodies(st: _Setup, mo: _Motion, t1: float, sigma: float, tol: float) 
         return
     if not conv:
         return
-    theta, ref = _body_position(dyn, z)
-    _, alpha1 = nm.update(theta, b.theta, b.omega, b.alpha)
-    _, a1 = nm.update(ref, b.ref, b.v_ref, b.a_ref)
-    rigid = dyn.body[:, 0] != 0.0
-    mo.body = _Bodies(b.theta, b.ref, b.omega, b.v_ref, np.where(rigid, alpha1, 0.0),
-                      np.where(rigid[:, None], a1, 0.0))
+    moved = _moved_bodies(dyn, nm, b, z)
+    mo.body = replace(b, alpha=moved.alpha, a_ref=moved.a_ref)
     _body_nodes(dyn, mo.body, mo.q, mo.vel, mo.acc)
 
 
@@ -640,18 +645,30 @@ def _initial_velocities(st: _Setup, q: np.ndarray, mass_r: np.ndarray) -> tuple[
     mass_v = np.zeros_like(mass_r)
     if iv is None:
         return vel, mass_v
-    scale = st.model.units.length / st.model.L_ref
-    centre = velocity_centre(spec, iv)
-    assert centre is not None  # (checked with the spec)
-    cx, cy = centre[0] * scale, centre[1] * scale
-    vx, vy, w = iv.vx * scale, iv.vy * scale, iv.omega
-    vel[..., 0] = vx - w * (q[..., 1] - cy)
-    vel[..., 1] = vy + w * (q[..., 0] - cx)
+    v, w, centre = _velocity_field(st)
+    vel[..., :2] = _field_at(v, w, centre, q[..., :2])
     vel[..., 2] = w
     if mass_r.size:
-        mass_v[:, 0] = vx - w * (mass_r[:, 1] - cy)
-        mass_v[:, 1] = vy + w * (mass_r[:, 0] - cx)
+        mass_v[:] = _field_at(v, w, centre, mass_r)
     return vel, mass_v
+
+
+def _velocity_field(st: _Setup) -> tuple[np.ndarray, float, np.ndarray]:
+    """The spec's initial rigid-body velocity field, scaled: ``v`` (2,) (lengths per second), ``omega`` (rad/s)
+    and the point ``r_about`` (2,)."""
+    spec = st.spec
+    assert spec.dynamics is not None and spec.dynamics.initial_velocity is not None
+    iv = spec.dynamics.initial_velocity
+    scale = st.model.units.length / st.model.L_ref
+    about = velocity_centre(spec, iv)
+    assert about is not None  # (checked with the spec)
+    return np.array([iv.vx, iv.vy]) * scale, float(iv.omega), np.array(about, dtype=float) * scale
+
+
+def _field_at(v: np.ndarray, w: float, centre: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``v + omega k x (r - centre)`` at points ``r`` (..., 2)."""
+    d = r - centre
+    return v + w * np.stack([-d[..., 1], d[..., 0]], axis=-1)
 
 
 def _initial_accelerations(st: _Setup, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -737,9 +754,8 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     is split in two, up to :data:`MAX_SPLITS` times."""
     dyn = st.dyn
     nm = NewmarkStep(t_new - mo.t, a1, a2, sigma)
-    beta = np.concatenate([nm.beta(mo.vel, mo.acc), mo.q], axis=-1)
+    beta, mass_beta = _history(nm, mo)
     w = _loads_at(st, t_new)
-    mass_beta = np.concatenate([nm.beta(mo.mass_v, mo.mass_a), mo.mass_r], axis=-1)
     kv = _kelvin_voigt(st, mo, nm.dt)
     if mo.body is not None:
         _set_body_step(dyn, mo.body, nm)
@@ -761,11 +777,7 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     q = _node_state(nodes)
     vel, acc = nm.update(q, mo.q, mo.vel, mo.acc)
     if mo.body is not None:
-        was = mo.body
-        theta, ref = _body_position(dyn, z)
-        omega, alpha_b = nm.update(theta, was.theta, was.omega, was.alpha)
-        v_ref, a_ref = nm.update(ref, was.ref, was.v_ref, was.a_ref)
-        mo.body = _Bodies(theta, ref, omega, v_ref, alpha_b, a_ref)
+        mo.body = _moved_bodies(dyn, nm, mo.body, z)
         _body_nodes(dyn, mo.body, q, vel, acc)
     r = np.array([dyn.joint_position(z, y1, jm) for jm in dyn.masses]).reshape(-1, 2)
     mass_v, mass_a = nm.update(r, mo.mass_r, mo.mass_v, mo.mass_a)
