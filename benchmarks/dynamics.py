@@ -18,9 +18,11 @@ Cases:
    acceleration set by ``setNodeAccel``) its element count and time step, lumped and consistent mass;
    PyElastica (Cosserat rod, ``OneEndFixedBC``, ``PositionVerlet``, no damping, started from cmech's
    preloaded shape) its element count at the largest stable time step.
-2. **Large amplitude**: Ex. I.1 as it is (tip at (1.016, 0.406) m, Newmark sigma 0.005, dt 0.005 s): the
-   tip history against cmech's own finest run and against OpenSees' finest run (independent methods), and
-   the periods each gives.
+2. **Large amplitude**: Ex. I.1 as it is (tip at (1.016, 0.406) m, Bossak rho_inf 0.9, dt 0.01 s): the
+   tip history against cmech's own finest run and against OpenSees' finest run (independent methods; OpenSees
+   with the average acceleration rule, as its ``GeneralizedAlpha`` is not Bossak's scheme, see
+   :func:`opensees_release`), the periods each gives, and the thesis' Newmark sigma 0.005 at the same step,
+   which this motion drives unstable.
 3. **Four-bar** (``examples/ch4_ex5_fourbar.json``): wall time to simulate its 1.2 s and the energy
    balance error at the end, dt 0.001 and 0.0005 s.
 
@@ -97,11 +99,13 @@ TIME_PER_CONFIG = 2.0                             # s of timed repeats per confi
 MIN_REPS = 5                                      # ... at least this many
 
 # case 2 (the example as it is): (dt, (segments, steps)); the last is the finest
-LARGE_CMECH = [(0.005, (4, 8)), (0.0025, (4, 8)), (0.00125, (8, 8)), (0.000625, (8, 16))]
-LARGE_OS = [("lumped", 32, 0.005), ("lumped", 32, 0.0025), ("lumped", 64, 0.00125), ("consistent", 16, 0.005),
-            ("consistent", 32, 0.00125), ("consistent", 64, 0.000625)]
-QUICK_LARGE_CMECH = [(0.005, (4, 8)), (0.0025, (4, 8))]
+LARGE_CMECH = [(0.01, (4, 8)), (0.005, (4, 8)), (0.0025, (4, 8)), (0.00125, (8, 8)), (0.000625, (8, 16))]
+LARGE_OS = [("lumped", 32, 0.01), ("lumped", 32, 0.005), ("lumped", 64, 0.00125), ("consistent", 16, 0.005),
+            ("consistent", 32, 0.00125), ("consistent", 64, 0.000625)]  # (at 0.01 s the average acceleration
+# rule breaks in OpenSees too: the row shows it)
+QUICK_LARGE_CMECH = [(0.01, (4, 8)), (0.005, (4, 8))]
 QUICK_LARGE_OS = [("lumped", 32, 0.005), ("consistent", 16, 0.0025)]
+THESIS_NEWMARK = {"sigma": 0.005}                 # the thesis' rule, run beside the example's at its step
 LARGE_PRE_STEPS = 10                              # OpenSees load steps of the large static preload
 # case 3
 FOURBAR_DT = [0.001, 0.0005]
@@ -273,6 +277,12 @@ def opensees_release(elements: int, dt: float, end: float, *, mass: str = "lumpe
     consistent initial acceleration (the released force over the tip's lumped mass, or ``M^-1 f`` with the
     consistent mass matrix of the deformed rod) set by ``setNodeAccel``; then ``Newmark gamma beta`` in steps
     of ``dt`` to ``end`` (Newton, ``NormDispIncr`` 1e-12 m), the tip recorded every ``every`` steps.
+
+    Not Bossak's scheme: OpenSees' ``GeneralizedAlpha alphaM 1`` (alphaM = 1 - alpha_m) would be it, but its
+    ``update`` hands the elements the acceleration at ``n + 1``, not at ``n + alphaM``, so that only its
+    tangent carries ``alphaM`` and it converges to ``Newmark gamma beta`` of the same gamma and beta: released
+    from a small tip load at T1 / 10 with rho_inf 0.6 it follows that Newmark rule's modal recurrence to 1e-4
+    of the amplitude and the alpha method's to 0.54 (cmech the alpha method's to 1.4e-4; openseespy 3.7.1.2).
 
     Returns
     -------
@@ -571,47 +581,55 @@ def equal_accuracy(runs: list[dict]) -> list[dict]:
 
 # --------------------------------------------------------------------------- case 2
 def case2(repeats: int, quick: bool) -> list[dict]:
-    """Case 2: Ex. I.1 as it is, cmech and OpenSees against both finest runs."""
+    """Case 2: Ex. I.1 as it is, cmech and OpenSees against both finest runs; and the thesis' Newmark rule at
+    the example's step."""
     ex = json.loads((EXAMPLES / "ch4_ex1_free_vibration.json").read_text())
-    sig = ex["dynamics"].get("newmark", {}).get("sigma", 0.005)   # the example's: the default 0.005
-    a1, a2 = 0.5 + sig, 0.5 * (1 + sig) ** 2
     force = ex["dynamics"]["preload"][0]["Fy"]
     end = ex["dynamics"]["time"]["end"]
+    step = ex["dynamics"]["time"]["step"]
     w_lin = OMEGA1
     runs: list[dict] = []
     outs: list[dict] = []
     grid = QUICK_LARGE_CMECH if quick else LARGE_CMECH
-    for dt, nodes in grid:
+    thesis = (step, (4, 8), THESIS_NEWMARK)
+    for dt, nodes, newmark in [*[(d, n, None) for d, n in grid], thesis]:
         spec = copy.deepcopy(ex)
         spec["dynamics"]["time"]["step"] = dt
+        if newmark is not None:
+            spec["dynamics"]["newmark"] = newmark
         spec["solver"].update({"segments": nodes[0], "steps": nodes[1]})
         out, times = _timed(functools.partial(cmech_track, spec), 1 if (dt, nodes) == grid[-1] else repeats,
                             quick)
         hist: History = out["history"]
-        row = _row("case2", "cmech", {"dt": dt, "nodes": nodes[0] * nodes[1],
-                                      "knob": f"{nodes[0]}x{nodes[1]} nodes, dt {dt:g}"
-                                              + (" (the example)" if dt == ex["dynamics"]["time"]["step"]
-                                                 and nodes == (4, 8) else "")}, times, out)
+        knob = f"{nodes[0]}x{nodes[1]} nodes, dt {dt:g}"
+        if newmark is not None:
+            knob += ", the thesis' Newmark sigma 0.005"
+        elif dt == step and nodes == (4, 8):
+            knob += " (the example)"
+        row = _row("case2", "cmech", {"dt": dt, "nodes": nodes[0] * nodes[1], "knob": knob,
+                                      "scheme": "thesis" if newmark is not None else "example"}, times, out)
         row["balance_error"] = float(hist.energy["balance_error"][-1]) if len(hist.energy) else math.nan
         row["strain0"] = float(hist.energy["strain"][0]) if len(hist.energy) else math.nan
+        row["message"] = out["message"]
         runs.append(row)
         outs.append(out)
     if peers.opensees_available():
         os_grid = QUICK_LARGE_OS if quick else LARGE_OS
         for mass, el, dt in os_grid:
-            fn = functools.partial(opensees_release, el, dt, end, mass=mass, tip_force=force, gamma=a1, beta=a2 / 2,
+            fn = functools.partial(opensees_release, el, dt, end, mass=mass, tip_force=force, gamma=0.5, beta=0.25,
                                    pre_steps=LARGE_PRE_STEPS)
             try:
                 out, times = _timed(fn, 1 if (mass, el, dt) == os_grid[-1] else repeats, quick)
             except peers.OpenSeesFailed as exc:
                 out, times = {"status": f"failed: {exc}", "t": np.zeros(0), "xy": np.zeros((0, 2))}, [math.inf]
-            runs.append(_row("case2", f"OpenSees {mass}", {"dt": dt, "nodes": el, "knob": f"{el} el., dt {dt:g}"},
-                             times, out))
+            runs.append(_row("case2", f"OpenSees {mass}", {"dt": dt, "nodes": el, "knob": f"{el} el., dt {dt:g}",
+                                                           "scheme": "example"}, times, out))
             outs.append(out)
     # the finest of each method: cmech's last, OpenSees' last (consistent mass, finest mesh and step)
     refs = {}
     for label, peer in (("cmech", "cmech"), ("OpenSees", "OpenSees")):
-        idx = [i for i, r in enumerate(runs) if r["peer"].startswith(peer) and r["status"] == "completed"]
+        idx = [i for i, r in enumerate(runs) if r["peer"].startswith(peer) and r["status"] == "completed"
+               and r["scheme"] == "example"]
         if idx:
             i = idx[-1]
             refs[label] = (i, reference_track(outs[i]["t"], outs[i]["xy"]))
@@ -1069,10 +1087,11 @@ def method_lines() -> list[str]:
         "PyElastica's ~50 s runs once). The machine is shared with other jobs (load averages above), which "
         "inflate single calls at random, so the comparisons (fronts, equal accuracy, ratios, targets, the chart) "
         "use the least time of each configuration, its least disturbed call; the tables also give the median.",
-        "- Case 2: the example's spec (preload Fy = 7.187 N, Newmark sigma 0.005 i.e. a1 = 0.505, a2 = 0.50501; "
-        "OpenSees `Newmark` gamma = a1, beta = a2 / 2, the preload in 10 load steps), tip histories over its 1 s "
+        "- Case 2: the example's spec (preload Fy = 7.187 N, Bossak rho_inf 0.9 i.e. alpha_m = -0.0526, a1 = 0.5526, "
+        "a2 = 0.5540; OpenSees `Newmark` 1/2 1/4, the average acceleration rule, as its `GeneralizedAlpha` is not "
+        "Bossak's scheme (see `opensees_release`), the preload in 10 load steps), tip histories over its 1 s "
         "against each method's finest run; periods from the two-mode fit of `tests/dynamics` (the first mode and "
-        "6.27 times it).",
+        "6.27 times it). Beside it, cmech with the thesis' Newmark sigma 0.005 at the example's step.",
         "- Case 3: `examples/ch4_ex5_fourbar.json` as it is (8x8 nodes per link, sigma 0), dt 0.001 and 0.0005 s, "
         "the energy balance error (T + U - T0 - U0 - work) at 1.2 s; and `examples/ch4_ex5_fourbar_rigid.json`, "
         "the same with the steel crank and follower rigid bodies (one segment each, the coupler as before).",
@@ -1155,18 +1174,32 @@ def reading(rows: list[dict]) -> list[str]:
     ex = next((r for r in large if "(the example)" in r["knob"]), None)
     cref = next((r for r in large if r.get("is_cmech_ref")), None)
     oref = next((r for r in large if r.get("is_OpenSees_ref")), None)
-    like = next((r for r in large if r["peer"] == "OpenSees lumped" and r["dt"] == 0.005 and r["nodes"] == 32), None)
-    steps = [r for r in large if r["peer"] == "cmech" and not r.get("is_cmech_ref")]
+    step = ex["dt"] if ex else math.nan
+    like = next((r for r in rows if r["kind"] == "case2" and r["peer"] == "OpenSees lumped" and r["dt"] == step
+                 and r["nodes"] == 32), None)
+    steps = [r for r in large if r["peer"] == "cmech" and not r.get("is_cmech_ref") and r["scheme"] == "example"]
     if ex and cref and oref:
-        out.append(f"- Case 2: the example as it is (dt 0.005 s, sigma 0.005) is {ex['vs_cmech']:.1e} L from cmech's "
-                   f"finest run and {ex['vs_OpenSees']:.1e} L from OpenSees' finest; the two finest runs (independent "
-                   f"methods) are {cref['vs_OpenSees']:.1e} L apart. Periods: cmech finest {cref['period_s']:.4f} s, "
-                   f"OpenSees finest {oref['period_s']:.4f} s, the example {ex['period_s']:.4f} s (thesis 0.49 s, "
-                   f"measured 0.485 s; linear {T1:.4f} s). The example's error is its time step's: OpenSees with the "
-                   "same Newmark parameters and step is as far off" + (f" ({like['vs_cmech']:.1e} L)" if like else "")
-                   + (", and cmech's error shrinks by " + ", ".join(f"{a['vs_cmech'] / b['vs_cmech']:.1f}x" for a, b in
-                                                                  itertools.pairwise(steps))
-                      + " as dt halves" if len(steps) > 2 else "") + f"; the example takes {ex['wall_min_s']:.2f} s.")
+        shrink = ", ".join(f"{a['vs_cmech'] / b['vs_cmech']:.1f}x" for a, b in itertools.pairwise(steps))
+        out.append(f"- Case 2: the example as it is (dt {step:g} s, Bossak rho_inf 0.9) is {ex['vs_cmech']:.1e} L "
+                   f"from cmech's finest run and {ex['vs_OpenSees']:.1e} L from OpenSees' finest; the two finest runs "
+                   f"(independent methods) are {cref['vs_OpenSees']:.1e} L apart. Periods: cmech finest "
+                   f"{cref['period_s']:.4f} s, OpenSees finest {oref['period_s']:.4f} s, the example "
+                   f"{ex['period_s']:.4f} s (thesis 0.49 s, measured 0.485 s; linear {T1:.4f} s). The example's "
+                   "error is its time step's" + (f": cmech's error shrinks by {shrink} as dt halves"
+                                                 if len(steps) > 2 else "")
+                   + f"; the example takes {ex['wall_min_s']:.2f} s.")
+    thesis = next((r for r in rows if r["kind"] == "case2" and r.get("scheme") == "thesis"), None)
+    if thesis:
+        told = (f"completes the 1 s, its energy balance {thesis['balance_error'] / thesis['strain0']:+.2%} of the "
+                "initial strain energy" if thesis["status"] == "completed" else f"fails: {thesis['message']}")
+        os_told = ""
+        if like:
+            os_told = (" OpenSees' average acceleration rule at that step (32 lumped elements) "
+                       + ("completes" if like["status"] == "completed" else f"{like['status']}") + ".")
+        out.append(f"- Case 2 with the thesis' Newmark sigma 0.005 at dt {thesis['dt']:g} s (cmech, 4x8 nodes): it "
+                   f"{told}.{os_told} The release strikes every mode, and in this large motion Newmark's rule lets "
+                   "energy flow into those the step does not resolve; Bossak's damps them (its balance error above "
+                   "is energy taken out, never put in).")
     fb = [r for r in rows if r["kind"] == "case3"]
     if fb:
         out.append("- Case 3: the four-bar's 1.2 s take " + ", ".join(

@@ -783,7 +783,7 @@ def _solve_model(model: Model, *, warm: SolveState | None = None, loads: np.ndar
     if r.converged and check_stability and not model.conservative:
         message += ("; stability not assessed: follower loads are not conservative (no potential energy), and "
                     "their instability (divergence or flutter) needs a dynamic analysis (\"analysis\": \"dynamic\", "
-                    "which runs follower forces; follower pressure not yet)")
+                    "which runs follower forces and pressures)")
     if r.converged and stab is not None and not stab.stable:
         low = (f", lowest eigenvalue {stab.lowest * model.F_ref / model.units.force:.4g} {model.spec.units.force}"
                if math.isfinite(stab.lowest) else "")

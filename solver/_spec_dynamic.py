@@ -117,22 +117,28 @@ class TimeGrid(SpecModel):
 
 
 class Newmark(SpecModel):
-    """Newmark parameters of the thesis' Eq. 3.11, ``(a1, a2)`` (``gamma = a1``, ``beta = a2 / 2`` in the usual
-    notation), or the amplitude decay factor ``sigma`` with ``a1 = 1/2 + sigma``, ``a2 = (1 + sigma)^2 / 2``
-    (Zienkiewicz; default 0.005 as in Ch. 4).  ``sigma = 0`` is the average acceleration (trapezoidal) rule,
-    which conserves the energy of a linear system."""
+    """The time integrator: Newmark parameters of the thesis' Eq. 3.11, ``(a1, a2)`` (``gamma = a1``,
+    ``beta = a2 / 2`` in the usual notation), or the amplitude decay factor ``sigma`` with ``a1 = 1/2 + sigma``,
+    ``a2 = (1 + sigma)^2 / 2`` (Zienkiewicz; default 0.005 as in Ch. 4), or Bossak's scheme (Wood, Bossak and
+    Zienkiewicz's alpha method) by its spectral radius ``rho_inf`` at infinite frequency (0 to 1):
+    ``alpha_m = (rho_inf - 1) / (rho_inf + 1)``, ``a1 = 1/2 - alpha_m``, ``a2 = (1 - alpha_m)^2 / 2``.
+    ``sigma = 0`` (or ``rho_inf = 1``) is the average acceleration (trapezoidal) rule, which conserves the
+    energy of a linear system.  A ``sigma`` damps every frequency and makes the rule first-order accurate;
+    Bossak's stays second-order and damps the frequencies a step does not resolve: take ``rho_inf`` 0.8-0.9
+    for a large-amplitude motion at a long step (Ex. I.1 at the thesis' 0.01 s)."""
 
     a1: float | None = None
     a2: float | None = None
     sigma: Annotated[float, Field(ge=0, le=0.5)] | None = None
+    rho_inf: Annotated[float, Field(ge=0, le=1)] | None = None
 
     @model_validator(mode="after")
     def _choice(self) -> Newmark:
         pair = (self.a1 is not None, self.a2 is not None)
         if pair[0] != pair[1]:
-            raise ValueError("give both a1 and a2, or sigma")
-        if pair[0] and self.sigma is not None:
-            raise ValueError("give either (a1, a2) or sigma, not both")
+            raise ValueError("give both a1 and a2, or sigma, or rho_inf")
+        if sum((pair[0], self.sigma is not None, self.rho_inf is not None)) > 1:
+            raise ValueError("give one of (a1, a2), sigma or rho_inf")
         a1, a2 = self.parameters
         if not (a1 >= 0.5 and a2 >= a1):
             raise ValueError(f"(a1, a2) = ({a1:g}, {a2:g}) is not unconditionally stable: take a1 >= 0.5 and "
@@ -140,10 +146,18 @@ class Newmark(SpecModel):
         return self
 
     @property
+    def alpha_m(self) -> float:
+        """Bossak's weight of the step's start acceleration (0 unless ``rho_inf`` is given)."""
+        return 0.0 if self.rho_inf is None else (self.rho_inf - 1.0) / (self.rho_inf + 1.0)
+
+    @property
     def parameters(self) -> tuple[float, float]:
         """``(a1, a2)``."""
         if self.a1 is not None and self.a2 is not None:
             return self.a1, self.a2
+        if self.rho_inf is not None:
+            am = self.alpha_m
+            return 0.5 - am, 0.5 * (1.0 - am) ** 2
         s = DEFAULT_SIGMA if self.sigma is None else self.sigma
         return 0.5 + s, 0.5 * (1.0 + s) ** 2
 

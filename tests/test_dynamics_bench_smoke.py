@@ -39,6 +39,9 @@ def test_rows_have_their_fields(quick):
     for r in (r for r in rows if r["kind"] == "case2"):
         for f in CASE2_FIELDS:
             assert f in r, (f, r)
+        if r["scheme"] == "thesis":  # (the thesis' Newmark sigma 0.005 at the example's step: where it breaks)
+            assert r["status"] == "failed" and "did not converge" in r["message"], r
+            continue
         assert r["status"] == "completed" and 0.45 < r["period_s"] < 0.5
     for r in (r for r in rows if r["kind"] == "case3"):
         for f in CASE3_FIELDS:

@@ -561,20 +561,25 @@ function dynamicsRows(f, store, u) {
     setOpt(obj, path[path.length - 1], v === null ? null : parse(v));
     if (path.length > 1 && path[0] !== "time" && !Object.keys(s.dynamics[path[0]]).length) delete s.dynamics[path[0]];
   };
-  const pair = nm.a1 != null || nm.a2 != null;
+  const scheme = nm.a1 != null || nm.a2 != null ? "pair" : nm.rho_inf != null ? "bossak" : "sigma";
   const rows = [
     h("h4", {}, "Dynamics (time in s)"),
     f.number("end time", "dynamics.time.end", time.end, "s", setIn(["time", "end"]), { required: true, also: ["dynamics.time", "dynamics"] }),
     f.number("time step", "dynamics.time.step", time.step, "s", setIn(["time", "step"]), { required: true }),
     f.number("output every", "dynamics.time.output_every", time.output_every, "steps", setIn(["time", "output_every"], Math.round), { placeholder: "1" }),
-    f.select("integrator", "dynamics.newmark", pair ? "pair" : "sigma",
-      { sigma: "Newmark, decay factor σ", pair: "Newmark (a1, a2)" }, (s, v) => {
+    f.select("integrator", "dynamics.newmark", scheme,
+      { sigma: "Newmark, decay factor σ", pair: "Newmark (a1, a2)", bossak: "Bossak α (ρ∞)" }, (s, v) => {
         s.dynamics = s.dynamics || { time: { ...DEFAULT_TIME } };
         if (v === "pair") s.dynamics.newmark = { a1: 0.505, a2: 0.505 };
+        else if (v === "bossak") s.dynamics.newmark = { rho_inf: 0.9 };
         else delete s.dynamics.newmark;
       }, { exact: true }),
   ];
-  if (pair) {
+  if (scheme === "bossak") {
+    // second order; damps what a step does not resolve down to ρ∞ per step (1: no damping)
+    rows.push(f.number("ρ∞ (high-frequency radius)", "dynamics.newmark.rho_inf", nm.rho_inf, "",
+      setIn(["newmark", "rho_inf"]), { placeholder: "0 to 1" }));
+  } else if (scheme === "pair") {
     rows.push(f.number("a1 (γ)", "dynamics.newmark.a1", nm.a1, "", setIn(["newmark", "a1"])));
     rows.push(f.number("a2 (2β)", "dynamics.newmark.a2", nm.a2, "", setIn(["newmark", "a2"])));
   } else {

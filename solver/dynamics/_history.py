@@ -76,6 +76,10 @@ class History:
         inertia is on.
     time : float
         Wall time (s).
+    newmark : (a1, a2)
+        The scheme's Newmark parameters.
+    alpha_m : float
+        Bossak's weight of the step's start acceleration in the inertia (0: Newmark's rule).
     unknowns : int
         Unknowns of every step's shooting system.
     """
@@ -89,6 +93,7 @@ class History:
     time: float = 0.0
     steps: int = 0
     newmark: tuple[float, float] = (0.5, 0.5)
+    alpha_m: float = 0.0
     unknowns: int = 0
 
     @property
@@ -103,7 +108,7 @@ class History:
 
     def to_dict(self) -> dict[str, Any]:
         return {"status": self.status, "message": self.message, "time": self.time, "steps": self.steps,
-                "newmark": list(self.newmark), "models": self.models,
+                "newmark": list(self.newmark), "alpha_m": self.alpha_m, "models": self.models,
                 "frames": [f.to_dict() for f in self.frames],
                 "times": self.times.tolist(), "energy": {k: v.tolist() for k, v in self.energy.items()}}
 

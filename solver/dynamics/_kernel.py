@@ -14,13 +14,15 @@ a node of weight ``w`` (its share of ``u``)::
 
     psi' = eta' + (L/EI(u)) m
     x'   = L ((1 + ca N) cos psi - cg V sin psi),   y' = L ((1 + ca N) sin psi + cg V cos psi)
-    m'   = h y' - v x',    h' = -L p_x,    v' = -L p_y                                 (between nodes)
+    m'   = h y' - v x',    h' = -L p_x + P y',    v' = -L p_y - P x'                   (between nodes)
     [h, v] += L mu w (alpha (r - r_k) + beta_xy),  [m] += L jr w (alpha (psi - psi_k) + beta_psi)  (a node)
 
 with ``N = h cos psi + v sin psi``, ``V = v cos psi - h sin psi``, compliances ``ca = 1/EA`` and
 ``cg = 1/(kappa G A)`` (zero: the inextensible elastica), ``mu = rho A`` and ``jr = rho I`` scaled, ``p``
-a dead load per length (self-weight).  The lumped system is a mechanical one (point masses joined by
-massless exact beams): it conserves energy under the average acceleration rule, and its frequencies
+a dead load per length (self-weight), ``P`` a follower pressure along the left normal of the deformed centre
+line (``P (-y', x')`` per ``du``: per deformed length, as in the statics, :mod:`solver._lineload`).  The
+lumped system is a mechanical one (point masses joined by massless exact beams): it conserves energy under
+the average acceleration rule (the pressure's work aside), and its frequencies
 converge with the fourth power of the node spacing (Gregory's weights; the trapezoidal ones, the square).
 (Newmark at the Runge-Kutta stage values instead, as a first version did, has spurious growing modes once
 the time step resolves them.)
@@ -60,10 +62,11 @@ BODY_COLS = 12  # per segment: rigid flag, kappa_0, reference offset (2); theta_
 
 @njit(cache=True, nogil=True)
 def _rhs(p: float, m: float, x: float, y: float, h: float, v: float, a0: float, kk: float, ell: float,
-         ca: float, cg: float, px: float, py: float, qf: float, om: float, on: float, ov: float, el: np.ndarray,
-         f: np.ndarray, J: np.ndarray, sens: bool) -> tuple[float, float]:  # pragma: no cover - compiled
+         ca: float, cg: float, px: float, py: float, pr: float, qf: float, om: float, on: float, ov: float,
+         el: np.ndarray, f: np.ndarray, J: np.ndarray, sens: bool) -> tuple[float, float]:  # pragma: no cover
     """The static right-hand side ``f`` (6,) at one stage, its Jacobian ``J`` (6, 6) when ``sens``, and the
-    densities of the strain energy and of the dead load's potential.
+    densities of the strain energy and of the dead load's potential (``pr``: the follower pressure ``P``, which
+    has none).
 
     With Kelvin-Voigt damping the strains follow the elastic parts ``el = (m, N, V)_el = qf (m, N, V) + (om,
     on, ov)`` (written to ``el``) of the moment and forces; ``qf = 1`` and zero offsets are the static beam."""
@@ -85,8 +88,8 @@ def _rhs(p: float, m: float, x: float, y: float, h: float, v: float, a0: float, 
     f[1] = h * yp - v * xp
     f[2] = xp
     f[3] = yp
-    f[4] = -ell * px
-    f[5] = -ell * py
+    f[4] = -ell * px + pr * yp
+    f[5] = -ell * py - pr * xp
     energy = 0.5 * (kk * me * me + ell * (ca * ne * ne + cg * ve * ve))
     potential = -ell * (px * x + py * y)
     if sens:
@@ -111,6 +114,10 @@ def _rhs(p: float, m: float, x: float, y: float, h: float, v: float, a0: float, 
         J[3, 0] = j30
         J[3, 4] = j3h
         J[3, 5] = j3v
+        if pr != 0.0:  # (the pressure turns and stretches with the centre line: its rows follow x', y')
+            for j in (0, 4, 5):
+                J[4, j] = pr * J[3, j]
+                J[5, j] = -pr * J[2, j]
     return energy, potential
 
 
@@ -176,15 +183,15 @@ def _jump_rigid(y: np.ndarray, S: np.ndarray, s0: np.ndarray, c_t: float, c_r: f
 def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.ndarray, beta: np.ndarray,
                  wnode: np.ndarray, inert: np.ndarray, nsteps: np.ndarray, A: np.ndarray, b: np.ndarray,
                  alpha: float, sens: bool, record: bool, qf: float, damp: np.ndarray, stages: np.ndarray,
-                 body: np.ndarray
+                 track: np.ndarray, body: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
     """Integrate every segment of a time step.
 
     Parameters
     ----------
     par : ndarray, shape (K, >= 7)
-        The static layout ``(L, L/EI0, -, -, du, 1/EA, 1/(kappa G A), ...)`` (scaled; see
-        :func:`solver._kernel.flow_segments`).
+        The static layout ``(L, L/EI0, -, -, du, 1/EA, 1/(kappa G A), P, ...)`` (scaled; see
+        :func:`solver._kernel.flow_segments`; column 7, where present, the follower pressure).
     y0 : ndarray, shape (K, 6)
         Segment start states ``(psi, m, x, y, h, v)`` (before the start node's inertia).
     aux : ndarray, shape (K, nmax, s, >= 2)
@@ -213,6 +220,9 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
         The offsets ``(om, on, ov)`` of the elastic parts at every stage (none: zero).
     stages : ndarray, shape (K, nmax, s, 3) or (0, 1, 1, 3)
         Filled with the elastic parts ``(m, N, V)`` at every stage, when given.
+    track : ndarray, shape (K, nmax, s, 4) or (0, 1, 1, 4)
+        Filled with the centre line ``(x, y, x', y')`` at every stage, when given (the follower pressure's
+        work).
     body : ndarray, shape (K, BODY_COLS)
         Rigid bodies: a segment whose flag (column 0) is set has the nodes' inertia of its body's motion
         (:func:`_jump_rigid`; its ``par`` has no bending or strain, so the nodes keep the undeformed shape),
@@ -248,6 +258,8 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
     el = np.empty(3)
     damped = damp.shape[0] > 0
     keep = stages.shape[0] > 0
+    tracked = track.shape[0] > 0
+    pcol = par.shape[1] > 7
     y = np.empty(N_STATE)
     S = np.empty((N_STATE, N_STATE))
     for k in range(K):
@@ -259,6 +271,7 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
         cr = ell * inert[k, 1]
         n = nsteps[k]
         hstep = par[k, 4] / n
+        pr = par[k, 7] if pcol else 0.0
         for i in range(N_STATE):
             y[i] = y0[k, i]
             for j in range(N_STATE):
@@ -283,10 +296,15 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
                 else:
                     om = on = ov = 0.0
                 en, pot = _rhs(Y[0], Y[1], Y[2], Y[3], Y[4], Y[5], aux[k, j, st, 0], flex * aux[k, j, st, 1], ell,
-                               ca, cg, pload[k, j, st, 0], pload[k, j, st, 1], qf, om, on, ov, el, f, J, sens)
+                               ca, cg, pload[k, j, st, 0], pload[k, j, st, 1], pr, qf, om, on, ov, el, f, J, sens)
                 if keep:
                     for q in range(3):
                         stages[k, j, st, q] = el[q]
+                if tracked:
+                    track[k, j, st, 0] = Y[2]
+                    track[k, j, st, 1] = Y[3]
+                    track[k, j, st, 2] = f[2]
+                    track[k, j, st, 3] = f[3]
                 ke[st, 0] = en
                 ke[st, 1] = pot
                 for i in range(N_STATE):

@@ -41,10 +41,11 @@ from ._kernel import BODY_COLS, HIST_COLS, N_STATE, flow_dynamic
 
 _GETRF, _GETRS = scipy.linalg.get_lapack_funcs(("getrf", "getrs"), dtype=np.float64)
 
-__all__ = ["DynamicProblem", "JointMass", "DENSE_MAX", "NO_STAGES", "UNDAMPED", "lumping_weights"]
+__all__ = ["DynamicProblem", "JointMass", "DENSE_MAX", "NO_STAGES", "NO_TRACK", "UNDAMPED", "lumping_weights"]
 
 DENSE_MAX = 400  # unknowns at most for the dense factorization
 NO_STAGES = np.zeros((0, 1, 1, 3))  # no Kelvin-Voigt offsets / no stage record (flow_dynamic's damp, stages)
+NO_TRACK = np.zeros((0, 1, 1, 4))  # no centre-line record at the stages (flow_dynamic's track)
 UNDAMPED = (1.0, NO_STAGES)  # the Kelvin-Voigt terms (qf, damp) of a flow without stiffness damping
 
 
@@ -175,7 +176,8 @@ def _evaluate(z, starts, flow, beta, alpha, w, mass, res_args, qf, damp):  # pra
         for d in range(6):
             starts[k, d] = z[seg_col[k] + d]
     y1, _, nodes, integrals, ok = flow_dynamic(par, starts, aux, pload, beta, wnode, inert, nsteps, A, b, alpha,
-                                               False, True, qf, damp, np.zeros((0, 1, 1, 3)), body)
+                                               False, True, qf, damp, np.zeros((0, 1, 1, 3)), np.zeros((0, 1, 1, 4)),
+                                               body)
     if not np.all(ok):
         return y1, nodes, integrals, np.zeros(0), False
     wz = _mass_loads(z, y1, w, alpha, mass_beta, mass_load, m_mass, m_sx, m_sy, m_link, m_end, last)
@@ -368,19 +370,37 @@ class DynamicProblem:
         return np.zeros((self.K, self.aux.shape[1] + 1, HIST_COLS))
 
     def flow(self, z: np.ndarray, beta: np.ndarray, alpha: float, sens: bool = True, record: bool = False,
-             kv: tuple[float, np.ndarray] = UNDAMPED, stages: np.ndarray = NO_STAGES
+             kv: tuple[float, np.ndarray] = UNDAMPED, stages: np.ndarray = NO_STAGES, track: np.ndarray = NO_TRACK
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:func:`solver.dynamics._kernel.flow_dynamic` from the unknowns ``z``: ``(y1, S, nodes,
         integrals, ok)``; ``kv = (qf, damp)`` its Kelvin-Voigt terms, ``stages`` (K, nmax, s, 3) filled with
-        the elastic moment and forces at every stage when given."""
+        the elastic moment and forces at every stage when given, ``track`` (K, nmax, s, 4) with the centre
+        line's ``(x, y, x', y')``."""
         tab = self.tableau
         return flow_dynamic(self.par, np.ascontiguousarray(self.starts(z)), self.aux, self.pload, beta, self.wnode,
                             self.inert, self.nsteps, tab.A, tab.b, float(alpha), sens, record, float(kv[0]), kv[1],
-                            stages, self.body)
+                            stages, track, self.body)
+
+    def track_shape(self) -> tuple[int, int, int, int]:
+        """Shape of :meth:`flow`'s ``track`` (the centre line at every stage)."""
+        return (self.K, self.aux.shape[1], len(self.tableau.b), 4)
 
     def stage_shape(self) -> tuple[int, int, int, int]:
         """Shape of the stage arrays of :meth:`flow` (``kv``'s offsets, ``stages``)."""
         return (self.K, self.aux.shape[1], len(self.tableau.b), 3)
+
+    def pressure_weights(self) -> np.ndarray | None:
+        """Quadrature weights (K, nmax, s) of the follower pressures' work over the stages of :meth:`flow`'s
+        ``track``: the Runge-Kutta weights ``du / n b`` times the segment's pressure ``P`` (None without a
+        pressure)."""
+        if self.par.shape[1] <= 7 or not np.any(self.par[:, 7]):
+            return None
+        b = np.asarray(self.tableau.b)
+        out = np.zeros((self.K, self.aux.shape[1], len(b)))
+        for k in range(self.K):
+            n = int(self.nsteps[k])
+            out[k, :n, :] = (self.par[k, 4] / n) * self.par[k, 7] * b[None, :]
+        return out
 
     def stage_weights(self) -> np.ndarray:
         """Quadrature weights (K, nmax, s, 3) that turn the stages' elastic ``(m, N, V)`` times their increments

@@ -27,8 +27,8 @@ from .._spec_dynamic import MAX_TIME_STEPS, TimeFunction
 from .._threads import small_system_threads
 from ._history import ENERGY_FIELDS, Frame, History
 from ._kernel import energy_sums
-from ._newmark import NewmarkStep
-from ._problem import NO_STAGES, UNDAMPED, DynamicProblem, JointMass
+from ._newmark import NewmarkStep, Scheme
+from ._problem import NO_STAGES, NO_TRACK, UNDAMPED, DynamicProblem, JointMass
 
 __all__ = ["simulate", "iter_simulation", "warm_up_dynamics", "DEFAULT_SEGMENTS", "DEFAULT_STEPS", "DEFAULT_INTEGRATOR"]
 
@@ -73,6 +73,7 @@ class _Setup:
     followers: list[tuple[int, int, int, int, float]] = field(default_factory=list)
     """Follower forces: ``(fx column, fy column, link, end, phi0)``, the force ``R(psi - phi0) (fx, fy)`` at
     that link end (``psi`` its section angle; the columns the extras that hold the load's components)."""
+    pressure_weights: np.ndarray | None = None  # dyn.pressure_weights() (follower pressures' work; None: none)
 
 
 def _twin(spec: Spec) -> tuple[dict[str, Any], int, list[tuple[str, int]], frozenset[int]]:
@@ -122,10 +123,6 @@ def _setup(spec: Spec) -> _Setup:
     twin, n_dyn, mass_loads, rigid = _twin(spec)
     model = build_model(load_spec(twin))
     units, Lr, Fr = model.units, model.L_ref, model.F_ref
-    for ln in model.links:
-        if ln.line is not None and ln.line.pressure != 0.0:
-            raise SpecError([(f"links[{ln.index}].line_load.normal", "a follower pressure is not supported in a "
-                              "dynamic analysis yet")])
     from .._kernel import INTEGRATORS
 
     opts = model.spec.solver
@@ -215,7 +212,8 @@ def _setup(spec: Spec) -> _Setup:
     nl6 = 6 * nl
     followers = sorted({(nl6 + fx, nl6 + fy, i, e, phi0) for _, _, _, fx, fy, i, e, phi0 in model.follower_terms})
     return _Setup(spec, model, static, dyn, functions, base, force_slots, prescribed_ends, z0, mass_weight, models,
-                  stage_weights=weights, kinetic_weights=kinetic, followers=followers)
+                  stage_weights=weights, kinetic_weights=kinetic, followers=followers,
+                  pressure_weights=dyn.pressure_weights())
 
 
 def _hold_followers(model: Model, z0: np.ndarray, base: np.ndarray, functions: dict[int, TimeFunction]) -> None:
@@ -276,6 +274,9 @@ def _initial_unknowns(spec: Spec, twin: dict[str, Any], model: Model, static: Pr
         n0 = complex(zs[6 * ln.index + 4], zs[6 * ln.index + 5])
         if ln.line is not None and lam_q:
             n0 += lam_q * complex(ln.line.H(np.array([static.seg_u0[k]]))[0])
+            if ln.line.pressure:  # (its force since the link's start: P (y - y0, -(x - x0)), solver._lineload)
+                dx, dy = z0[c + 2] - zs[6 * ln.index + 2], z0[c + 3] - zs[6 * ln.index + 3]
+                n0 += lam_q * ln.line.pressure * complex(dy, -dx)
         z0[c + 4], z0[c + 5] = n0.real, n0.imag
     for i, e in enumerate(model.extras):
         z0[6 * nl + i] = extras.get(e.label, 1.0 if e.kind == "q" else 0.0)
@@ -469,6 +470,7 @@ class _Motion:
     strain_rate: np.ndarray | None = None  # their rates
     past: list[tuple[float, np.ndarray]] = field(default_factory=list)  # the last (t, z) before t, newest last
     body: _Bodies | None = None  # the rigid bodies' motion (None: no rigid links)
+    track: np.ndarray | None = None  # (K, nmax, s, 4) centre line x, y, x', y' at every stage (follower pressure)
 
 
 @dataclass
@@ -553,16 +555,21 @@ def _initial_motion(st: _Setup) -> _Motion:
     dead load either, so that the nodes sit on the undeformed links)."""
     dyn = st.dyn
     z = st.z0
-    pload = dyn.pload
+    pload, par = dyn.pload, dyn.par
     undeformed = st.spec.dynamics is not None and not st.spec.dynamics.preload
     if undeformed:
         dyn.pload = np.zeros_like(pload)
+        if st.pressure_weights is not None:
+            dyn.par = par.copy()
+            dyn.par[:, 7] = 0.0
     stiff = st.spec.dynamics is not None and st.spec.dynamics.damping.stiffness > 0
     stages = np.zeros(dyn.stage_shape()) if stiff else NO_STAGES
+    track = np.zeros(dyn.track_shape()) if st.pressure_weights is not None else NO_TRACK
     try:
-        y1, _, nodes, integrals, _ = dyn.flow(z, dyn.zero_beta(), 0.0, sens=False, record=True, stages=stages)
+        y1, _, nodes, integrals, _ = dyn.flow(z, dyn.zero_beta(), 0.0, sens=False, record=True, stages=stages,
+                                              track=track)
     finally:
-        dyn.pload = pload
+        dyn.pload, dyn.par = pload, par
     if undeformed and pload.any():
         # the dead load's potential in the undeformed state, on the stage quadrature of the steps: a flow under
         # the load without bending or strain keeps the undeformed shape
@@ -588,7 +595,7 @@ def _initial_motion(st: _Setup) -> _Motion:
                    {key: _end_values(dyn, z, y1, *key) for key in keys},
                    _energies(st, integrals, vel, mass_r, mass_v),
                    strain_el=stages if stiff else None, strain_rate=np.zeros_like(stages) if stiff else None,
-                   body=bodies)
+                   body=bodies, track=track if st.pressure_weights is not None else None)
 
 
 def _initial_bodies(st: _Setup, z: np.ndarray, q: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> _Bodies:
@@ -696,6 +703,8 @@ def _initial_accelerations(st: _Setup, q: np.ndarray) -> tuple[np.ndarray, np.nd
             if spec.joints[ln.end].ground is not None:
                 k = int(dyn.last[ln.index])
                 acc[k, int(dyn.nsteps[k]), :2] = 0.0
+    if st.pressure_weights is not None and not spec.dynamics.preload:
+        _pressure_start(st, q, acc, mass_a)
     Fr = model.F_ref
     fu = model.units.force / Fr
     for ji, joint in enumerate(spec.joints):
@@ -731,6 +740,39 @@ def _initial_accelerations(st: _Setup, q: np.ndarray) -> tuple[np.ndarray, np.nd
     return acc, mass_a
 
 
+def _pressure_start(st: _Setup, q: np.ndarray, acc: np.ndarray, mass_a: np.ndarray) -> None:
+    """Add to ``acc`` (K, nmax + 1, 3) and ``mass_a`` (masses, 2) what a follower pressure gives the undeformed
+    mechanism at rest at ``t = 0`` (nothing holds it yet): ``P n / (rho A)`` at the nodes along a link (``n``
+    its left normal), the joints' share of it over all the masses there, none at the grounds."""
+    dyn, model, spec = st.dyn, st.model, st.spec
+    press = dyn.par[:, 7]
+    normal = np.stack([-np.sin(q[..., 2]), np.cos(q[..., 2])], axis=-1)  # (K, nmax + 1, 2)
+    for seg in np.flatnonzero((press != 0.0) & (dyn.inert[:, 0] > 0.0)):
+        n = int(dyn.nsteps[seg])
+        acc[seg, :n + 1, :2] += press[seg] * normal[seg, :n + 1] / dyn.inert[seg, 0]
+    for ji, joint in enumerate(spec.joints):
+        ends = [(int(dyn.first[ln.index]), 0) for ln in model.links if ln.start == ji] + [
+            (int(dyn.last[ln.index]), int(dyn.nsteps[dyn.last[ln.index]])) for ln in model.links if ln.end == ji]
+        if not any(press[k] for k, _ in ends):
+            continue
+        at = [n for n, jm in enumerate(dyn.masses)
+              if (model.links[jm.link].start if jm.end == 0 else model.links[jm.link].end) == ji]
+        for k, j in ends:  # (undo the per-node share: the joint's masses move together)
+            if press[k] and dyn.inert[k, 0] > 0.0:
+                acc[k, j, :2] -= press[k] * normal[k, j] / dyn.inert[k, 0]
+        if joint.ground is not None:
+            continue
+        force = sum((dyn.par[k, 0] * dyn.wnode[k, j] * press[k] * normal[k, j] for k, j in ends), np.zeros(2))
+        mass = sum(float(dyn.par[k, 0] * dyn.inert[k, 0] * dyn.wnode[k, j]) for k, j in ends) + sum(
+            dyn.masses[n].mass for n in at)
+        if mass <= 0.0:
+            continue
+        for k, j in ends:
+            acc[k, j, :2] += force / mass
+        for n in at:
+            mass_a[n] += force / mass
+
+
 def _predicted(mo: _Motion, t_new: float) -> np.ndarray:
     """The start of a step's Newton iteration: the unknowns extrapolated to ``t_new`` through the last
     converged steps (Lagrange, up to :data:`PREDICTOR_ORDER`): a node that moves keeps moving (the last state
@@ -746,14 +788,14 @@ def _predicted(mo: _Motion, t_new: float) -> np.ndarray:
     return out
 
 
-def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma: float, tol: float,
+def _advance(st: _Setup, mo: _Motion, t_new: float, scheme: Scheme, sigma: float, tol: float,
              depth: int = 0) -> tuple[bool, int, float]:
-    """One Newmark step of ``mo`` to ``t_new`` (in place): ``(converged, iterations, residual)``.
+    """One step of ``scheme`` of ``mo`` to ``t_new`` (in place): ``(converged, iterations, residual)``.
 
     Newton starts from the extrapolated state, then from the last one; where neither converges the step
     is split in two, up to :data:`MAX_SPLITS` times."""
     dyn = st.dyn
-    nm = NewmarkStep(t_new - mo.t, a1, a2, sigma)
+    nm = scheme.step(t_new - mo.t, sigma)
     beta, mass_beta = _history(nm, mo)
     w = _loads_at(st, t_new)
     kv = _kelvin_voigt(st, mo, nm.dt)
@@ -767,10 +809,10 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
         if depth >= MAX_SPLITS:
             return False, its, res
         t_mid = 0.5 * (mo.t + t_new)
-        ok, its1, res = _advance(st, mo, t_mid, a1, a2, sigma, tol, depth + 1)
+        ok, its1, res = _advance(st, mo, t_mid, scheme, sigma, tol, depth + 1)
         if not ok:
             return False, its + its1, res
-        ok, its2, res = _advance(st, mo, t_new, a1, a2, sigma, tol, depth + 1)
+        ok, its2, res = _advance(st, mo, t_new, scheme, sigma, tol, depth + 1)
         return ok, its + its1 + its2, res
     assert rec is not None
     y1, nodes, integrals = rec
@@ -782,10 +824,17 @@ def _advance(st: _Setup, mo: _Motion, t_new: float, a1: float, a2: float, sigma:
     r = np.array([dyn.joint_position(z, y1, jm) for jm in dyn.masses]).reshape(-1, 2)
     mass_v, mass_a = nm.update(r, mo.mass_r, mo.mass_v, mo.mass_a)
     mo.dissipated += _mass_damping_work(st, sigma, mo, q, vel, r, mass_v)
+    stiff = mo.strain_el is not None and mo.strain_rate is not None
+    if stiff or mo.track is not None:
+        # the stages at t_new (one more flow): the elastic moment and forces, the centre line
+        stages = np.zeros(dyn.stage_shape()) if stiff else NO_STAGES
+        track = np.zeros(dyn.track_shape()) if mo.track is not None else NO_TRACK
+        dyn.flow(z, beta, nm.alpha, sens=False, record=False, kv=kv, stages=stages, track=track)
+        if mo.track is not None:
+            mo.work_loads += _pressure_work(st, mo.track, track)
+            mo.track = track
     if mo.strain_el is not None and mo.strain_rate is not None:
-        # the stages' elastic moment and forces at t_new (one more flow), their rates, and the damping's work
-        stages = np.zeros(dyn.stage_shape())
-        dyn.flow(z, beta, nm.alpha, sens=False, record=False, kv=kv, stages=stages)
+        # their rates, and the damping's work
         g1 = 2.0 / nm.dt
         rate = g1 * (stages - mo.strain_el) - mo.strain_rate
         damping = 0.5 * st.spec.dynamics.damping.stiffness * (rate + mo.strain_rate)  # type: ignore[union-attr]
@@ -849,12 +898,22 @@ def _mass_damping_work(st: _Setup, sigma: float, mo: _Motion, q: np.ndarray, vel
     return sigma * work * st.model.F_ref * st.model.L_ref
 
 
+def _pressure_work(st: _Setup, was: np.ndarray, now: np.ndarray) -> float:
+    """The follower pressures' work (J) over a step from the centre line at its stages before and after
+    (``track`` (K, nmax, s, 4): ``x, y, x', y'``): ``int P (-y', x') . dr du``, trapezoidal in time, on the
+    Runge-Kutta quadrature in ``u`` (:meth:`DynamicProblem.pressure_weights`)."""
+    assert st.pressure_weights is not None
+    dx, dy = now[..., 0] - was[..., 0], now[..., 1] - was[..., 1]
+    xp, yp = now[..., 2] + was[..., 2], now[..., 3] + was[..., 3]
+    return 0.5 * float(np.sum(st.pressure_weights * (xp * dy - yp * dx))) * st.model.F_ref * st.model.L_ref
+
+
 GROWTH_HINT = 6.0  # segment growth exponent k du above which a failed step's message suggests more segments
 
 
-def _hint(st: _Setup, dt: float, a2: float, sigma: float, a1: float) -> str:
+def _hint(st: _Setup, dt: float, scheme: Scheme, sigma: float) -> str:
     """Why a step may fail: a time step so short that the shooting segments are too long for it."""
-    growth = st.dyn.segment_growth(NewmarkStep(dt, a1, a2, sigma).alpha)
+    growth = st.dyn.segment_growth(scheme.step(dt, sigma).alpha)
     if growth <= GROWTH_HINT:
         return ""
     need = int(math.ceil(growth / GROWTH_HINT * max(st.static.disc.segments)))
@@ -908,9 +967,11 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
     st = _setup(spec)
     hist = history if history is not None else History("completed", "")
     dyn, tg = st.dyn, spec.dynamics.time
-    a1, a2 = spec.dynamics.newmark.parameters
+    nmk = spec.dynamics.newmark
+    scheme = Scheme(*nmk.parameters, nmk.alpha_m)
     sigma = spec.dynamics.damping.mass
-    hist.newmark, hist.models, hist.steps, hist.unknowns = (a1, a2), st.models, 0, dyn.n
+    hist.newmark, hist.alpha_m = (scheme.a1, scheme.a2), scheme.alpha_m
+    hist.models, hist.steps, hist.unknowns = st.models, 0, dyn.n
     deadline = t_wall + spec.solver.time_limit if spec.solver.time_limit else math.inf
     tol = RESIDUAL_FACTOR * spec.solver.tol
     mo = _initial_motion(st)
@@ -929,7 +990,7 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
     conv, its, res = True, 0, 0.0
     dt, step, rejected, dts = tg.step, 0, 0, []
     adaptive = tg.tol is not None
-    beta_n = 0.5 * a2 - 1.0 / 6.0  # (the leading error term of Newmark's displacement)
+    beta_n = 0.5 * scheme.a2 - 1.0 / 6.0  # (the leading error term of Newmark's displacement)
     while mo.t < tg.end * (1.0 - 1e-12):
         # (fixed steps are evened out to end at `end`: a sliver of a last step would need far more segments)
         t_new = min(mo.t + dt, tg.end) if adaptive else min((step + 1) * (tg.end / n_steps), tg.end)
@@ -946,7 +1007,7 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
         before = copy.copy(mo)
         try:
             with small_system_threads(dyn.n):  # (not across a yield: the caller's own work keeps its BLAS)
-                conv, its, res = _advance(st, mo, t_new, a1, a2, sigma, tol)
+                conv, its, res = _advance(st, mo, t_new, scheme, sigma, tol)
         except _LoadNotFinite as exc:
             hist.status, hist.message = "failed", f"{exc} (in the step to t = {t_new:.6g} s)"
             break
@@ -965,7 +1026,7 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
         if not conv:
             hist.status, hist.message = "failed", (f"the step to t = {t_new:.6g} s did not converge (residual "
                                                    f"{res:.2e} after {its} iterations)" + _hint(st, t_new - mo.t,
-                                                                                               a2, sigma, a1))
+                                                                                               scheme, sigma))
             break
         step += 1
         energy = {**mo.energy, "work_loads": mo.work_loads, "work_prescribed": mo.work_prescribed,
@@ -981,11 +1042,11 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
     else:
         chosen = _chosen(spec)
         if adaptive:
-            hist.message = (f"{step} adaptive Newmark steps (a1 = {a1:.4g}, a2 = {a2:.4g}; {rejected} rejected, "
+            hist.message = (f"{step} adaptive time steps ({scheme.describe()}; {rejected} rejected, "
                             f"dt {min(dts, default=dt):.3g} to {max(dts, default=dt):.3g} s, local error below "
                             f"{tg.tol:g}) to t = {tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step{chosen}")
         else:
-            hist.message = (f"{n_steps} Newmark steps (a1 = {a1:.4g}, a2 = {a2:.4g}) of {tg.end / n_steps:.6g} s "
+            hist.message = (f"{n_steps} time steps of {tg.end / n_steps:.6g} s ({scheme.describe()}) "
                             f"to t = {tg.end:g} s; {dyn.K} segments, {dyn.n} unknowns per step{chosen}")
     hist.times = np.array(times)
     hist.energy = {k: np.array(v) for k, v in series.items()}

@@ -52,7 +52,8 @@ def mutate(rng: np.random.Generator, base: dict) -> tuple[dict, list[str]]:
     spec = copy.deepcopy(base)
     done = []
     for _ in range(int(rng.integers(1, 4))):
-        kind = rng.choice(["number", "load", "mass", "time", "newmark", "model", "velocity", "damping", "rigid"])
+        kind = rng.choice(["number", "load", "mass", "time", "newmark", "model", "velocity", "damping", "rigid",
+                           "pressure"])
         if kind == "number":
             paths = [p for p in _numbers(spec) if "time" not in p]
             path = paths[int(rng.integers(len(paths)))]
@@ -83,7 +84,9 @@ def mutate(rng: np.random.Generator, base: dict) -> tuple[dict, list[str]]:
             done.append(f"step {spec['dynamics']['time']['step']}")
         elif kind == "newmark":
             spec["dynamics"]["newmark"] = rng.choice([{"sigma": 0.0}, {"sigma": 0.3}, {"a1": 0.5, "a2": 0.4},
-                                                      {"a1": 0.6, "a2": 0.7}, {"sigma": -1}])
+                                                      {"a1": 0.6, "a2": 0.7}, {"sigma": -1}, {"rho_inf": 0.0},
+                                                      {"rho_inf": 0.8}, {"rho_inf": 1.2},
+                                                      {"rho_inf": 0.9, "sigma": 0.01}])
             done.append(f"newmark {spec['dynamics']['newmark']}")
         elif kind == "damping":
             spec["dynamics"]["damping"] = {"mass": float(rng.choice([0.0, 0.5, 50.0])),
@@ -95,6 +98,10 @@ def mutate(rng: np.random.Generator, base: dict) -> tuple[dict, list[str]]:
             if rng.random() < 0.2:
                 link.pop("section", None)  # (a rigid body without its mass: refused)
             done.append(f"rigid {link['id']}")
+        elif kind == "pressure":
+            link = spec["links"][int(rng.integers(len(spec["links"])))]
+            link["line_load"] = {"normal": float(rng.choice([0.5, -20.0, 1e6, 1e-9]))}  # (on a rigid one: refused)
+            done.append(f"pressure on {link['id']}: {link['line_load']}")
         elif kind == "velocity":
             joints = [j["id"] for j in spec["joints"]]
             iv = {"vx": float(rng.choice([0.0, 0.1, -3.0, 1e8])), "vy": float(rng.choice([0.0, 0.2, 1e-12])),
@@ -156,7 +163,7 @@ def test_mutated_dynamic_specs_fail_cleanly():
     assert outcomes["spec_error"] >= 3 and outcomes["completed"] >= 3, outcomes
 
 
-@pytest.mark.parametrize("value", ["log(t - 1)", "1/(t - 0.005)"])
+@pytest.mark.parametrize("value", ["log(t - 1)", "1/(t - 0.01)"])  # (0.01: a step of BASES[0])
 def test_a_load_that_is_not_finite_in_time_is_rejected(value):
     spec = copy.deepcopy(BASES[0])
     spec["loads"] = [{"joint": "B", "Fy": value}]

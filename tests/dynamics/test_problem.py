@@ -77,6 +77,27 @@ def test_jacobian_of_rigid_bodies_matches_central_differences(name, rigid):
     _assert_jacobian_matches(st, z, beta, alpha, w, mass_beta, seed=5)
 
 
+@pytest.mark.parametrize(("name", "link", "pressure", "stiffness"), [("ch4_ex5_fourbar", 1, 30.0, 0.0),
+                                                                    ("ch4_ex1_free_vibration", 0, 0.1, 0.0),
+                                                                    ("ch4_ex1_free_vibration", 0, 0.1, 1e-3)])
+def test_jacobian_with_a_follower_pressure_matches_central_differences(name, link, pressure, stiffness):
+    """A follower pressure turns and stretches with the centre line: its force rows follow ``x', y'``."""
+    spec = json.loads((EXAMPLES / f"{name}.json").read_text())
+    spec["links"][link]["line_load"] = {"normal": pressure}
+    spec["dynamics"]["damping"] = {"stiffness": stiffness}
+    spec["solver"]["model"] = "extensible"
+    st = _simulate._setup(load_spec(spec))
+    dyn = st.dyn
+    assert st.pressure_weights is not None and np.count_nonzero(dyn.par[:, 7]) > 0
+    rng = np.random.default_rng(7)
+    z = st.z0 + 1e-3 * rng.normal(size=dyn.n)
+    beta = rng.normal(size=(dyn.K, dyn.aux.shape[1] + 1, 6))
+    kv = (0.7, 1e-3 * rng.normal(size=dyn.stage_shape())) if stiffness else _simulate.UNDAMPED
+    w = rng.normal(size=st.base.size)
+    mass_beta = rng.normal(size=(len(dyn.masses), 4))
+    _assert_jacobian_matches(st, z, beta, 50.0, w, mass_beta, kv, seed=7)
+
+
 @pytest.mark.parametrize("reverse", [False, True])  # (the force turned with a link's start, or its end)
 def test_jacobian_with_follower_forces_matches_central_differences(reverse):
     sec = {"E": 2e11, "b": 0.02, "h": 0.002, "rho": 7850.0}

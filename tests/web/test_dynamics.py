@@ -236,6 +236,16 @@ def test_dynamic_spec_is_edited_in_the_panels(page, tmp_path):
         "newmark": {"a1": 0.505, "a2": 0.6},
         "preload": [{"joint": "B", "Fy": -0.02}],
     }
+    # Bossak's scheme by its rho_inf (offered at 0.9); emptied, the default Newmark sigma again
+    page.select_option(tid("prop-dynamics.newmark"), "bossak")
+    assert spec_of(page)["dynamics"]["newmark"] == {"rho_inf": 0.9}
+    page.fill(tid("prop-dynamics.newmark.rho_inf"), "0.8")
+    page.press(tid("prop-dynamics.newmark.rho_inf"), "Enter")
+    assert spec_of(page)["dynamics"]["newmark"] == {"rho_inf": 0.8}
+    page.fill(tid("prop-dynamics.newmark.rho_inf"), "")
+    page.press(tid("prop-dynamics.newmark.rho_inf"), "Enter")
+    assert "newmark" not in spec_of(page)["dynamics"]
+    assert page.input_value(tid("prop-dynamics.newmark")) == "sigma"
     # an initial velocity: a spin about A; emptied again, the block goes
     page.fill(tid("prop-dynamics.initial_velocity.omega"), "2")
     page.press(tid("prop-dynamics.initial_velocity.omega"), "Enter")
@@ -287,8 +297,8 @@ def test_dynamic_spec_is_edited_in_the_panels(page, tmp_path):
     assert s["dynamics"]["preload"] == [{"joint": "B", "Fy": -20}] and s["joints"][1]["mass"] == 0.01
     # every change was one undoable edit: back to the static spec as it was opened
     page.keyboard.press("Escape")
-    assert page.evaluate("window.cmech.history()")["undo"] - edits == 26
-    for _ in range(26):
+    assert page.evaluate("window.cmech.history()")["undo"] - edits == 29
+    for _ in range(29):
         page.keyboard.press("Control+z")
     assert spec_of(page) == static
     page.keyboard.press("Control+Shift+z")
