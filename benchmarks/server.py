@@ -14,7 +14,8 @@ Page load: headless Chromium (Debian's) loads the editor until its first solve i
 Simulation stream: ``POST /api/simulate?timing=true`` of the thesis' slider-crank (Ex. II.1, 301 frames) against
 ``cmech serve`` in its own process: each frame's latency from being computed in the worker process (its
 ``computed_at`` stamp) to being read by this client (the issue's target: 50 ms), and the frames a second.
-Alone: ``python -m benchmarks.server simulate`` (from the source tree).
+Alone: ``python -m benchmarks.server simulate``, or ``python -m benchmarks.server load 60`` (the issue's 60 s
+under load), from the source tree.
 """
 
 from __future__ import annotations
@@ -314,6 +315,12 @@ def format_rows(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
-if __name__ == "__main__":  # python -m benchmarks.server [simulate]
-    chosen = [simulate_stream()] if sys.argv[1:] == ["simulate"] else run()
+if __name__ == "__main__":  # python -m benchmarks.server [simulate | load [seconds]]
+    args = sys.argv[1:]
+    if args[:1] == ["simulate"]:
+        chosen = [simulate_stream()]
+    elif args[:1] == ["load"]:
+        chosen = [under_load(float(args[1]) if len(args) > 1 else 60.0)]
+    else:
+        chosen = run()
     print(format_rows(chosen))

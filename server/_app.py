@@ -24,7 +24,7 @@ from starlette.types import Scope
 from solver._spec import _format_loc
 
 from ._common import SessionMiddleware
-from ._limits import Limits
+from ._limits import LIVE_LANES, Limits
 from ._pool import WorkerPool, default_size
 from ._viser import SceneView
 from .routers import examples, live, meta, optimize, simulate, solve, sweep
@@ -168,7 +168,8 @@ def create_app(*, limits: Limits | None = None, scene: SceneView | None = None,
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         size = default_size() if limits.processes is None else limits.processes
-        pool = WorkerPool(size) if size > 0 else None
+        lanes = (LIVE_LANES if size >= 2 else 0) if limits.live_processes is None else limits.live_processes
+        pool = WorkerPool(size, lanes=lanes) if size > 0 else None
         if pool is not None:
             await pool.start()
         app.state.pool = pool

@@ -7,7 +7,8 @@ a process hop costs the server about 0.2 ms, far less than a solve's own Python 
 which would otherwise hold the event loop's GIL; so the loop stays free and every core is used. Heavy requests
 (by :func:`~server._limits.estimate_work`, from ``Limits.heavy_work``), and arc-length sweeps, wait for a
 worker and take at most all workers but one, which stays for light requests: light work never queues behind
-heavy work. A worker is stopped and replaced when its client disconnects or its work overruns its limit.
+heavy work; live edits go before the other waiting work, to a worker kept for them (``Limits.live_processes``).
+A worker is stopped and replaced when its client disconnects or its work overruns its limit.
 Without a pool (``Limits(processes=0)``, or an ASGI host that runs no lifespan), or when every worker is busy
 with heavy work (a pool of one), work runs in a thread of the server (at most ``Limits.workers`` at once). A
 thread cannot be stopped, so a solve in a thread whose client disconnects runs to its end; that is short for
@@ -101,7 +102,7 @@ def _disconnected(conn: HTTPConnection) -> Callable[[], Awaitable[bool]] | None:
 
 
 async def run_job(conn: HTTPConnection, name: str, *args: Any, heavy: bool, seconds: float,
-                  key: Any = None) -> AsyncGenerator[_jobs.Event, None]:
+                  key: Any = None, urgent: bool = False) -> AsyncGenerator[_jobs.Event, None]:
     """The events of job ``name`` of :mod:`server._jobs`: in a worker process when ``heavy`` (waiting for one)
     or when one is idle, else in threads (see the module's notes).
 
@@ -116,6 +117,8 @@ async def run_job(conn: HTTPConnection, name: str, *args: Any, heavy: bool, seco
         The work's time limit; a worker process running past it (plus ``Limits.grace_seconds``) is stopped.
     key : hashable, optional
         Work for the same key prefers the worker process that did the last (its model cache).
+    urgent : bool
+        Light work a client waits for at once (a live edit): it goes first, to a live worker where there is one.
 
     Raises
     ------
@@ -127,7 +130,8 @@ async def run_job(conn: HTTPConnection, name: str, *args: Any, heavy: bool, seco
         limits = conn.app.state.limits
         try:
             async with aclosing(pool.run(name, (*args, False), key=key, disconnected=_disconnected(conn),
-                                         seconds=seconds + limits.grace_seconds, heavy=heavy)) as events:
+                                         seconds=seconds + limits.grace_seconds, heavy=heavy,
+                                         urgent=urgent)) as events:
                 async for event in events:
                     yield event
             return
@@ -202,10 +206,10 @@ def not_found(what: str) -> HTTPException:
     return HTTPException(status_code=404, detail=[{"field": "", "message": what}])
 
 
-async def solve_for(conn: HTTPConnection, spec: Any) -> str:
+async def solve_for(conn: HTTPConnection, spec: Any, *, urgent: bool = False) -> str:
     """Solve ``spec`` (a :class:`~solver.Spec` or its raw JSON data) for the client of ``conn``, where its size
-    says (see the module's notes); returns the result's JSON text, and shows the result in the session's 3D
-    scene (drawn off the request path).
+    says (see the module's notes; ``urgent``: a live edit, see :func:`run_job`); returns the result's JSON text,
+    and shows the result in the session's 3D scene (drawn off the request path).
 
     Raises
     ------
@@ -219,7 +223,7 @@ async def solve_for(conn: HTTPConnection, spec: Any) -> str:
     heavy = estimate_work(spec) >= limits.heavy_work
     answer: tuple[Any, ...] = ()
     async with aclosing(run_job(conn, "solve", spec, limits, heavy=heavy, seconds=limits.solve_seconds,
-                                key=session)) as events:
+                                key=session, urgent=urgent)) as events:
         async for event in events:
             answer = event
     _, text, loads, result = answer

@@ -5,7 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Limits", "estimate_work"]
+__all__ = ["Limits", "estimate_work", "LIVE_LANES"]
+
+LIVE_LANES = 2
+"""Worker processes kept for live edits by default (with two or more others). Measured under the issue's load (20
+clients for 60 s on 2 cores: 12 dragging the six-bar at up to 30 edits/s, 4 solving examples, 2 sweeping, 2 posting
+a 78-link ladder; ``python -m benchmarks.server load``): live p99 92 ms (157 ms without), with as many solves, 6 %
+fewer sweeps and heavy solves, their p99 342, 542, 577 ms (237, 350, 500 ms without)."""
 
 
 @dataclass(frozen=True)
@@ -32,6 +38,9 @@ class Limits:
         Solves running at once in threads of the server (without worker processes, see ``processes``).
     processes : int or None
         Worker processes that run the solves (None: one per CPU, at least one; 0: none, all work in threads).
+    live_processes : int or None
+        Further worker processes that serve live edits only, so that a pointer's edits never queue behind
+        solves and sweeps (None: :data:`LIVE_LANES` when there are two or more ``processes``, else none).
     heavy_work : float
         Work (see :func:`estimate_work`) from which a request is heavy: heavy work takes at most all worker
         processes but one, which stays free for light work.
@@ -51,6 +60,7 @@ class Limits:
     sweep_seconds: float = 120.0
     workers: int = 2
     processes: int | None = None
+    live_processes: int | None = None
     heavy_work: float = 40.0
     grace_seconds: float = 5.0
 

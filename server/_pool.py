@@ -2,7 +2,9 @@
 stalls the other clients (model building and much of a solve run in Python, under the GIL).
 
 Each worker (:mod:`server._worker`) loads the compiled kernels once at start, then runs jobs one at a time over a
-pipe. Heavy jobs take at most all workers but one, so light work never queues behind them. A job whose client
+pipe. Heavy jobs take at most all workers but one, so light work never queues behind them. Urgent jobs (live edits:
+a pointer waits for each) go first to a free worker, and ``lanes`` extra workers serve only them, so that they never
+queue behind a solve or a sweep either. A job whose client
 goes away, or that runs past its deadline, has its worker killed and replaced: the pool keeps its size and no
 process is left behind (workers are reaped; a worker also exits when the server's end of its pipe closes). Model
 caches live per worker; jobs with the same key (a session) prefer the worker that ran the last one.
@@ -48,6 +50,11 @@ def default_size() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+SPILL = 0.03
+"""Seconds an urgent job (a live edit) waits for a lane before any idle worker may take it: under a flood of live
+edits the other workers stay mostly with the other work, and no edit waits much longer than this for a worker."""
+
+
 class JobFailed(Exception):
     """A job ended without its answer.
 
@@ -84,6 +91,7 @@ class _Worker:
     pid: int = 0
     key: Any = None  # what the last job was for (a job with the same key prefers this worker: its model cache)
     heavy: bool = False  # running (or last ran) heavy work
+    lane: bool = False  # serves urgent jobs only
     reader: threading.Thread | None = None
 
 
@@ -124,7 +132,9 @@ class WorkerPool:
     Parameters
     ----------
     size : int
-        Number of worker processes (>= 1).
+        Number of worker processes (>= 1) for all work.
+    lanes : int
+        Further worker processes that serve urgent jobs only (live edits).
     method : str, optional
         The multiprocessing start method: ``"forkserver"`` where available (the server's own start-up state is
         not inherited; the fork server has imported the solver, so a replacement starts fast), else ``"spawn"``.
@@ -134,10 +144,12 @@ class WorkerPool:
         Longest start-up of a worker (loading the compiled kernels; compiling them on a fresh machine).
     """
 
-    def __init__(self, size: int, *, method: str | None = None, poll: float = 0.1, ready_timeout: float = 600.0):
-        if size < 1:
-            raise ValueError("a worker pool needs at least one process")
+    def __init__(self, size: int, *, lanes: int = 0, method: str | None = None, poll: float = 0.1,
+                 ready_timeout: float = 600.0):
+        if size < 1 or lanes < 0:
+            raise ValueError("a worker pool needs at least one process (and no negative lanes)")
         self.size = size
+        self.lanes = lanes
         self.poll = poll
         self.ready_timeout = ready_timeout
         if method is None:
@@ -147,13 +159,15 @@ class WorkerPool:
             self._ctx.set_forkserver_preload(["server._worker"])  # type: ignore[attr-defined]
         self._workers: list[_Worker] = []  # live or starting
         self._idle: list[_Worker] = []
-        self._waiters: collections.deque[tuple[asyncio.Future[_Worker], Any, bool]] = collections.deque()
+        self._waiters: collections.deque[tuple[asyncio.Future[_Worker], Any, bool, bool, float]] = (
+            collections.deque())
         self._tasks: set[asyncio.Task[Any]] = set()  # workers being stopped
         self._starting: set[asyncio.Task[Any]] = set()  # workers being started
         self._retiring: set[_Worker] = set()
         self._loop: asyncio.AbstractEventLoop | None = None
         self._closing = False
         self._failures = 0  # workers in a row that did not start
+        self._lanes_started = False
         self.replaced = 0
         """Workers stopped (a client went away, a deadline passed, a crash) and replaced."""
         self.jobs = 0
@@ -164,13 +178,14 @@ class WorkerPool:
         """Start the workers; returns at once (they become ready in the background)."""
         self._loop = asyncio.get_running_loop()
         for _ in range(self.size):
-            self._spawn()
+            self._spawn()  # (the lanes start once a first worker is ready: on a fresh install it has compiled
+            # the kernels, which they then load from numba's cache instead of compiling them a third time)
 
     async def wait_ready(self, timeout: float | None = None) -> bool:
         """Until every worker is ready and idle (for tests and benchmarks); False after ``timeout`` seconds."""
         with contextlib.suppress(TimeoutError):
             async with asyncio.timeout(timeout):
-                while len(self._idle) < self.size and self.available:
+                while len(self._idle) < self.total and self.available:
                     await asyncio.sleep(0.02)
                 return self.available
         return False
@@ -190,6 +205,11 @@ class WorkerPool:
         await anyio.to_thread.run_sync(stop_all)
 
     @property
+    def total(self) -> int:
+        """All worker processes: ``size`` plus the ``lanes``."""
+        return self.size + self.lanes
+
+    @property
     def available(self) -> bool:
         """Whether the pool has a worker (or one starting): False once workers keep failing to start."""
         return not self._closing and bool(self._workers)
@@ -204,12 +224,12 @@ class WorkerPool:
         tasks.add(task)
         task.add_done_callback(tasks.discard)
 
-    def _spawn(self) -> None:
+    def _spawn(self, lane: bool = False) -> None:
         if self._closing:
             return
         parent, child = self._ctx.Pipe(duplex=True)
         proc = self._ctx.Process(target=main, args=(child,), daemon=True, name="cmech-worker")  # type: ignore[attr-defined]
-        w = _Worker(proc, parent)
+        w = _Worker(proc, parent, lane=lane)
         self._workers.append(w)
         self._background(self._start(w, child), self._starting)
 
@@ -238,12 +258,16 @@ class WorkerPool:
             self._failures += 1
             await self._remove(w)
             if self._failures < 3:
-                self._spawn()
+                self._spawn(w.lane)
             else:
                 log.error("solver worker processes keep failing to start; the work runs in threads")
             return
         self._failures = 0
         w.pid = int(msg[1])
+        if not self._lanes_started:
+            self._lanes_started = True
+            for _ in range(self.lanes):
+                self._spawn(lane=True)
         self._release(w)
 
     async def _remove(self, w: _Worker) -> None:
@@ -265,36 +289,42 @@ class WorkerPool:
         """Stop a worker (in the background) and start another in its place at once."""
         self._forget(w)
         self.replaced += 1
-        self._spawn()
+        self._spawn(w.lane)
         self._background(self._remove(w))
 
     # -- jobs --------------------------------------------------------------------------------------------------
-    def _pick(self, key: Any, heavy: bool) -> _Worker | None:
+    def _pick(self, key: Any, heavy: bool, urgent: bool = False, since: float = 0.0) -> _Worker | None:
         """An idle worker for a job, or None: heavy jobs leave one worker to light ones (when there are two or
-        more), so light work never queues behind heavy work."""
+        more), so light work never queues behind heavy work; the lanes serve urgent jobs only, which wait for a
+        lane, and take any idle worker once they have waited :data:`SPILL` seconds (since ``since``)."""
         for w in [w for w in self._idle if not w.queue.empty() or not w.proc.is_alive()]:
             self._replace(w)  # (died while idle)
-        if not self._idle:
+        idle = [w for w in self._idle if urgent or not w.lane]
+        if not idle:
             return None
         if heavy and self.size > 1 and sum(w.heavy for w in self._workers) >= self.size - 1:
             return None
-        same = [w for w in self._idle if key is not None and w.key == key]
-        w = same[-1] if same else self._idle[-1]  # (the most recently used: its caches are warm)
+        if urgent and self.lanes and (self._loop is None or self._loop.time() - since < SPILL):
+            idle = [w for w in idle if w.lane]
+            if not idle:
+                return None
+        same = [w for w in idle if key is not None and w.key == key]
+        w = same[-1] if same else idle[-1]  # (the most recently used: its caches are warm)
         self._idle.remove(w)
         w.heavy = heavy
         return w
 
     def _dispatch(self) -> None:
-        """Hand idle workers to the waiting jobs, first come first served (a heavy job held back by the heavy
-        share does not hold up the light jobs behind it)."""
-        for entry in list(self._waiters):
+        """Hand idle workers to the waiting jobs: urgent ones first, then first come first served (a heavy job
+        held back by the heavy share does not hold up the light jobs behind it)."""
+        for entry in sorted(self._waiters, key=lambda e: not e[3]):  # (stable: in order within each kind)
             if not self._idle:
                 break
-            fut, key, heavy = entry
+            fut, key, heavy, urgent, since = entry
             if fut.done():
                 self._waiters.remove(entry)
                 continue
-            w = self._pick(key, heavy)
+            w = self._pick(key, heavy, urgent, since)
             if w is not None:
                 self._waiters.remove(entry)
                 fut.set_result(w)
@@ -306,16 +336,18 @@ class WorkerPool:
         self._dispatch()
 
     async def _acquire(self, key: Any, disconnected: Callable[[], Awaitable[bool]] | None,
-                       deadline: float | None, heavy: bool) -> _Worker:
+                       deadline: float | None, heavy: bool, urgent: bool = False) -> _Worker:
         assert self._loop is not None
         fut: asyncio.Future[_Worker] = self._loop.create_future()
-        entry = (fut, key, heavy)
+        entry = (fut, key, heavy, urgent, self._loop.time())
         self._waiters.append(entry)
         self._dispatch()  # (an idle worker goes to the first waiting job it may serve: maybe this one)
+        if urgent and self.lanes and not fut.done():
+            self._loop.call_later(SPILL, self._dispatch)  # (then it may take any idle worker)
         if fut.done():
             return fut.result()
-        if not self.available or (
-                not heavy and not any(not x.heavy for x in self._workers if x.pid and x not in self._idle)):
+        if not self.available or (not heavy and not any(
+                not x.heavy and (urgent or not x.lane) for x in self._workers if x.pid and x not in self._idle)):
             self._waiters.remove(entry)
             fut.cancel()
             if not self.available:
@@ -360,7 +392,8 @@ class WorkerPool:
 
     async def run(self, name: str, args: tuple[Any, ...], *, key: Any = None,
                   disconnected: Callable[[], Awaitable[bool]] | None = None,
-                  seconds: float | None = None, heavy: bool = True) -> AsyncGenerator[Event, None]:
+                  seconds: float | None = None, heavy: bool = True, urgent: bool = False
+                  ) -> AsyncGenerator[Event, None]:
         """Run job ``name`` (a generator of :mod:`server._jobs`) in a worker and yield its events.
 
         Parameters
@@ -379,6 +412,9 @@ class WorkerPool:
             Heavy work waits for a worker, and runs on at most all workers but one (when there are two or
             more); light work waits only for a worker busy with light work (they free up in milliseconds), else
             :class:`Busy` is raised.
+        urgent : bool
+            Light work a client waits for at once (a live edit): it goes before the other waiting jobs, to a
+            lane where there is one.
 
         Raises
         ------
@@ -397,7 +433,7 @@ class WorkerPool:
         """
         assert self._loop is not None
         deadline = None if seconds is None else self._loop.time() + seconds
-        w = await self._acquire(key, disconnected, deadline, heavy)
+        w = await self._acquire(key, disconnected, deadline, heavy, urgent and not heavy)
         self.jobs += 1
         finished = False
         try:

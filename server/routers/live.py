@@ -29,7 +29,7 @@ async def _answer(ws: WebSocket, msg: Any) -> str:
     if not isinstance(mid, int | str | None) and not (isinstance(mid, float) and math.isfinite(mid)):
         mid = None  # ids are echoed: strings and finite numbers (JSON has no NaN)
     try:
-        text = await solve_for(ws, msg["spec"])
+        text = await solve_for(ws, msg["spec"], urgent=True)
     except SpecError as exc:
         return _error(mid, exc.to_list())
     except JobFailed as exc:

@@ -79,6 +79,7 @@ async def health(request: Request) -> dict[str, Any]:
     pool = request.app.state.pool
     return {"ok": True, "methods": sorted(METHODS),
             "processes": {"ready": len(pool.pids()) if pool is not None else 0,
-                          "size": pool.size if pool is not None else 0,
+                          "size": pool.total if pool is not None else 0,
+                          "lanes": pool.lanes if pool is not None else 0,
                           "jobs": pool.jobs if pool is not None else 0,
                           "replaced": pool.replaced if pool is not None else 0}}

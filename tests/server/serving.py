@@ -47,7 +47,7 @@ class LiveServer:
         deadline = time.monotonic() + timeout
         while True:
             pool = self.app.state.pool
-            if pool is not None and len(pool.pids()) == pool.size and len(pool._idle) == pool.size:
+            if pool is not None and len(pool.pids()) == pool.total and len(pool._idle) == pool.total:
                 return pool
             if time.monotonic() > deadline:
                 raise TimeoutError("the worker pool did not get ready")

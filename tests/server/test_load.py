@@ -95,7 +95,7 @@ def test_concurrent_clients_get_valid_answers(live):
     assert not errors, errors[:5]
     assert all(times[k] for k in times), {k: len(v) for k, v in times.items()}
     pool = live.app.state.pool
-    assert pool.replaced == 0 and len(pool.pids()) == pool.size
+    assert pool.replaced == 0 and len(pool.pids()) == pool.total
     summary = {k: (len(v), round(statistics.median(v) * 1e3, 1), round(sorted(v)[int(0.99 * (len(v) - 1))] * 1e3, 1))
                for k, v in times.items()}
     print(f"\n{time.monotonic() - t0:.1f} s, 8 clients; (count, p50 ms, p99 ms) per kind: {summary}")

@@ -88,6 +88,52 @@ def test_heavy_work_leaves_a_worker_to_light_work():
     asyncio.run(scenario())
 
 
+def test_live_edits_go_first_and_have_their_own_worker():
+    # a pool of one worker and one lane: while light work keeps the worker, a live (urgent) edit runs on the lane
+    # at once, and light work never takes the lane; without the lane an urgent job goes before waiting ones
+    async def scenario() -> None:
+        limits = Limits()
+
+        async def drain(events):  # noqa: ANN001, ANN202
+            return [e async for e in events]
+
+        slow = slow_chain(2.0, n=30)  # (seconds, by its time limit: run as light work here)
+        pool = WorkerPool(1, lanes=1)
+        await pool.start()
+        assert await pool.wait_ready(60) and pool.total == 2
+        busy = asyncio.create_task(drain(pool.run("solve", (slow, limits, False), heavy=False)))
+        await asyncio.sleep(0.3)
+        waiting = asyncio.create_task(drain(pool.run("solve", (sixbar(), limits, False), heavy=False)))
+        await asyncio.sleep(0.2)
+        assert not waiting.done() and len(pool._idle) == 1  # the lane stays free for urgent work
+        urgent = await drain(pool.run("solve", (sixbar(Fy=1.0), limits, False), heavy=False, urgent=True))
+        assert urgent[0][0] == "solved" and not busy.done() and not waiting.done()  # (it did not wait for them)
+        await asyncio.gather(busy, waiting)
+        pids = pool.pids()
+        await pool.close()
+        assert not any(alive(p) for p in pids)
+
+        pool = WorkerPool(1)
+        await pool.start()
+        assert await pool.wait_ready(60)
+        order: list[str] = []
+
+        async def tagged(name: str, urgent: bool) -> None:
+            await drain(pool.run("solve", (sixbar(), limits, False), heavy=False, urgent=urgent))
+            order.append(name)
+
+        busy = asyncio.create_task(drain(pool.run("solve", (slow, limits, False), heavy=False)))
+        await asyncio.sleep(0.3)
+        first = asyncio.create_task(tagged("light", False))
+        await asyncio.sleep(0.1)
+        second = asyncio.create_task(tagged("urgent", True))
+        await asyncio.gather(busy, first, second)
+        assert order == ["urgent", "light"]
+        await pool.close()
+
+    asyncio.run(scenario())
+
+
 def test_limits_hold_in_the_worker(live):
     pool = live.wait_pool_ready()
     with httpx.Client(base_url=live.url, timeout=60) as c:
