@@ -10,8 +10,9 @@ __all__ = ["Limits", "estimate_work", "LIVE_LANES"]
 LIVE_LANES = 2
 """Worker processes kept for live edits by default (with two or more others). Measured under the issue's load (20
 clients for 60 s on 2 cores: 12 dragging the six-bar at up to 30 edits/s, 4 solving examples, 2 sweeping, 2 posting
-a 78-link ladder; ``python -m benchmarks.server load``): live p99 92 ms (157 ms without), with as many solves, 6 %
-fewer sweeps and heavy solves, their p99 342, 542, 577 ms (237, 350, 500 ms without)."""
+a 78-link ladder; ``python -m benchmarks.server load``), in four runs against four without, interleaved: live p99
+92-122 ms (131-197 ms without), median 35-55 ms (38-57 ms), 0-10 % fewer solves and 6-13 % fewer sweeps and heavy
+solves, whose p99 rose from 0.20-0.28 s to 0.34-0.71 s (solves) and 0.34-0.81 s to 0.54-1.0 s (the others)."""
 
 
 @dataclass(frozen=True)
