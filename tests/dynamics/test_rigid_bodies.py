@@ -123,3 +123,17 @@ def test_a_rigid_link_in_motion_needs_its_mass() -> None:
         load_spec(spec)
     assert err.value.problems[0][0] == "links[0].section"
     assert "rigid" in err.value.problems[0][1]
+
+
+def test_bossaks_scheme_moves_a_rigid_body_to_second_order() -> None:
+    # the bodies take the scheme's weighted inertia too: at rho_inf 0.6 the pendulum's period error against the
+    # elliptic integral falls 4x per halving of the step (measured 5.9e-4, 1.5e-4 at T/100, T/200; 3.99x)
+    errors = []
+    for div in (100, 200):
+        spec = _pendulum(PERIOD / div, 2.2 * PERIOD)
+        spec["dynamics"]["newmark"] = {"rho_inf": 0.6}
+        hist = simulate(spec)
+        assert hist.completed, hist.message
+        (period,) = _periods(hist)
+        errors.append(abs(period / PERIOD - 1.0))
+    assert errors[1] < 2e-4 and 3.5 < errors[0] / errors[1] < 4.5
