@@ -137,7 +137,7 @@ def start_server(env: dict[str, str] | None = None, cwd: Path = ROOT,
         try:
             health = httpx.get(f"{url}/api/health", timeout=2).json()
             workers = health.get("processes", {"ready": 0, "size": 0})
-            if workers["ready"] >= workers["size"]:
+            if workers["ready"] >= workers["size"] + workers.get("lanes", 0):
                 return proc, url
         except httpx.HTTPError:
             pass

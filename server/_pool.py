@@ -84,6 +84,17 @@ class Busy(Exception):
 
 
 @dataclass(eq=False)
+class _Waiter:
+    """A job waiting for a worker."""
+
+    fut: asyncio.Future[_Worker]
+    key: Any
+    heavy: bool
+    urgent: bool = False
+    spilled: bool = False  # an urgent job that has waited SPILL seconds: any idle worker may take it
+
+
+@dataclass(eq=False)
 class _Worker:
     proc: Any  # multiprocessing.Process (BaseProcess of the context)
     conn: Connection
@@ -159,8 +170,7 @@ class WorkerPool:
             self._ctx.set_forkserver_preload(["server._worker"])  # type: ignore[attr-defined]
         self._workers: list[_Worker] = []  # live or starting
         self._idle: list[_Worker] = []
-        self._waiters: collections.deque[tuple[asyncio.Future[_Worker], Any, bool, bool, float]] = (
-            collections.deque())
+        self._waiters: collections.deque[_Waiter] = collections.deque()
         self._tasks: set[asyncio.Task[Any]] = set()  # workers being stopped
         self._starting: set[asyncio.Task[Any]] = set()  # workers being started
         self._retiring: set[_Worker] = set()
@@ -293,10 +303,11 @@ class WorkerPool:
         self._background(self._remove(w))
 
     # -- jobs --------------------------------------------------------------------------------------------------
-    def _pick(self, key: Any, heavy: bool, urgent: bool = False, since: float = 0.0) -> _Worker | None:
+    def _pick(self, key: Any, heavy: bool, urgent: bool = False, spilled: bool = False) -> _Worker | None:
         """An idle worker for a job, or None: heavy jobs leave one worker to light ones (when there are two or
         more), so light work never queues behind heavy work; the lanes serve urgent jobs only, which wait for a
-        lane, and take any idle worker once they have waited :data:`SPILL` seconds (since ``since``)."""
+        ready lane, and take any idle worker once they have waited :data:`SPILL` seconds (``spilled``) or when
+        no lane is ready (starting, or being replaced)."""
         for w in [w for w in self._idle if not w.queue.empty() or not w.proc.is_alive()]:
             self._replace(w)  # (died while idle)
         idle = [w for w in self._idle if urgent or not w.lane]
@@ -304,7 +315,7 @@ class WorkerPool:
             return None
         if heavy and self.size > 1 and sum(w.heavy for w in self._workers) >= self.size - 1:
             return None
-        if urgent and self.lanes and (self._loop is None or self._loop.time() - since < SPILL):
+        if urgent and not spilled and any(x.lane and x.pid for x in self._workers):
             idle = [w for w in idle if w.lane]
             if not idle:
                 return None
@@ -317,17 +328,16 @@ class WorkerPool:
     def _dispatch(self) -> None:
         """Hand idle workers to the waiting jobs: urgent ones first, then first come first served (a heavy job
         held back by the heavy share does not hold up the light jobs behind it)."""
-        for entry in sorted(self._waiters, key=lambda e: not e[3]):  # (stable: in order within each kind)
+        for entry in sorted(self._waiters, key=lambda e: not e.urgent):  # (stable: in order within each kind)
             if not self._idle:
                 break
-            fut, key, heavy, urgent, since = entry
-            if fut.done():
+            if entry.fut.done():
                 self._waiters.remove(entry)
                 continue
-            w = self._pick(key, heavy, urgent, since)
+            w = self._pick(entry.key, entry.heavy, entry.urgent, entry.spilled)
             if w is not None:
                 self._waiters.remove(entry)
-                fut.set_result(w)
+                entry.fut.set_result(w)
 
     def _release(self, w: _Worker) -> None:
         w.heavy = False
@@ -335,15 +345,21 @@ class WorkerPool:
             self._idle.append(w)
         self._dispatch()
 
+    def _spill(self, entry: _Waiter) -> None:
+        """An urgent job has waited :data:`SPILL` seconds for a lane: any idle worker may take it now."""
+        entry.spilled = True
+        if not entry.fut.done():
+            self._dispatch()
+
     async def _acquire(self, key: Any, disconnected: Callable[[], Awaitable[bool]] | None,
                        deadline: float | None, heavy: bool, urgent: bool = False) -> _Worker:
         assert self._loop is not None
         fut: asyncio.Future[_Worker] = self._loop.create_future()
-        entry = (fut, key, heavy, urgent, self._loop.time())
+        entry = _Waiter(fut, key, heavy, urgent)
         self._waiters.append(entry)
         self._dispatch()  # (an idle worker goes to the first waiting job it may serve: maybe this one)
         if urgent and self.lanes and not fut.done():
-            self._loop.call_later(SPILL, self._dispatch)  # (then it may take any idle worker)
+            self._loop.call_later(SPILL, self._spill, entry)
         if fut.done():
             return fut.result()
         if not self.available or (not heavy and not any(

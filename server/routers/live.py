@@ -41,9 +41,9 @@ async def _answer(ws: WebSocket, msg: Any) -> str:
 async def live(ws: WebSocket) -> None:
     """Receive ``{"id", "spec"}`` messages; answer the newest with ``{"id", "result"}`` or ``{"id", "error"}``.
 
-    A heavy edit runs in a worker process, which is stopped when the client disconnects (the receiving loop
-    sees it and cancels the work); a light one runs in a thread (milliseconds, bounded by its time limit).
-    """
+    Edits run in worker processes: a light one goes before other waiting work, to a worker kept for live edits
+    where there is one (:mod:`server._pool`); a worker is stopped when its client disconnects (the receiving loop
+    sees it and cancels the work)."""
     await ws.accept()
     limit = ws.app.state.limits.max_body_bytes
     latest: list[Any] = []

@@ -75,11 +75,12 @@ async def viser_url(request: Request) -> dict[str, Any]:
 
 @router.get("/health")
 async def health(request: Request) -> dict[str, Any]:
-    """Whether the server is up, its solver methods and its worker processes (ready / of)."""
+    """Whether the server is up, its solver methods and its worker processes (ready, of ``size`` for all work
+    and ``lanes`` for live edits)."""
     pool = request.app.state.pool
     return {"ok": True, "methods": sorted(METHODS),
             "processes": {"ready": len(pool.pids()) if pool is not None else 0,
-                          "size": pool.total if pool is not None else 0,
+                          "size": pool.size if pool is not None else 0,
                           "lanes": pool.lanes if pool is not None else 0,
                           "jobs": pool.jobs if pool is not None else 0,
                           "replaced": pool.replaced if pool is not None else 0}}

@@ -11,8 +11,8 @@ Public surface::
 """
 
 from ._history import ENERGY_FIELDS, Frame, History
-from ._newmark import SCHEMES, NewmarkStep
+from ._newmark import SCHEMES, NewmarkStep, Scheme
 from ._simulate import iter_simulation, simulate, warm_up_dynamics
 
 __all__ = ["simulate", "iter_simulation", "warm_up_dynamics", "History", "Frame", "ENERGY_FIELDS", "NewmarkStep",
-           "SCHEMES"]
+           "Scheme", "SCHEMES"]

@@ -760,8 +760,11 @@ def _pressure_start(st: _Setup, q: np.ndarray, acc: np.ndarray, mass_a: np.ndarr
         for k, j in ends:  # (undo the per-node share: the joint's masses move together)
             if press[k] and dyn.inert[k, 0] > 0.0:
                 acc[k, j, :2] -= press[k] * normal[k, j] / dyn.inert[k, 0]
-        if joint.ground is not None:
-            continue
+        held = any((ln.index, e) in st.prescribed_ends for ln in model.links for e, jj in ((0, ln.start), (1, ln.end))
+                   if jj == ji)
+        if joint.ground is not None or held or any(ln.index in dyn.rigid and ji in (ln.start, ln.end)
+                                                   for ln in model.links):
+            continue  # (held, or moved with a rigid body's whole mass: left out, as a released force there)
         force = sum((dyn.par[k, 0] * dyn.wnode[k, j] * press[k] * normal[k, j] for k, j in ends), np.zeros(2))
         mass = sum(float(dyn.par[k, 0] * dyn.inert[k, 0] * dyn.wnode[k, j]) for k, j in ends) + sum(
             dyn.masses[n].mass for n in at)
@@ -990,7 +993,9 @@ def iter_simulation(spec_in: Spec | dict | str, history: History | None = None, 
     conv, its, res = True, 0, 0.0
     dt, step, rejected, dts = tg.step, 0, 0, []
     adaptive = tg.tol is not None
-    beta_n = 0.5 * scheme.a2 - 1.0 / 6.0  # (the leading error term of Newmark's displacement)
+    # (the leading error term of the displacement: Newmark's beta - 1/6, and with Bossak's alpha_m the
+    # accelerations lag by alpha_m h, which adds alpha_m / 2)
+    beta_n = 0.5 * scheme.a2 + 0.5 * scheme.alpha_m - 1.0 / 6.0
     while mo.t < tg.end * (1.0 - 1e-12):
         # (fixed steps are evened out to end at `end`: a sliver of a last step would need far more segments)
         t_new = min(mo.t + dt, tg.end) if adaptive else min((step + 1) * (tg.end / n_steps), tg.end)

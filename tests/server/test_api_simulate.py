@@ -268,7 +268,8 @@ def test_examples_say_which_are_dynamic(client):
         analysis = json.loads(path.read_text()).get("analysis", "forward")
         assert listed[path.stem]["analysis"] == analysis
     dynamic = sorted(n for n, e in listed.items() if e["analysis"] == "dynamic")
-    assert "ch4_ex4_slider_crank" in dynamic and all(n.startswith("ch4_") for n in dynamic)
+    assert "ch4_ex4_slider_crank" in dynamic and "follower_pressure_motion" in dynamic
+    assert all(n.startswith("ch4_") for n in dynamic if n != "follower_pressure_motion")  # (the thesis' Ch. 4)
     assert listed["ch5_ex2_sixbar"]["analysis"] == "forward"
     assert listed["ch5_ex3_inverse_fourbar"]["analysis"] == "inverse"
     item = client.get("/openapi.json").json()["components"]["schemas"]["ExampleItem"]

@@ -131,6 +131,19 @@ def test_live_edits_go_first_and_have_their_own_worker():
         assert order == ["urgent", "light"]
         await pool.close()
 
+        # no lane ready (it died, and its replacement is starting): an urgent job takes an idle worker at once
+        # instead of being refused as busy (which would run it in a thread of the server)
+        pool = WorkerPool(1, lanes=1)
+        await pool.start()
+        assert await pool.wait_ready(60)
+        (lane,) = [w for w in pool._workers if w.lane]
+        os.kill(lane.pid, signal.SIGKILL)
+        assert wait_until(lambda: not alive(lane.pid), 10.0)
+        urgent = await drain(pool.run("solve", (sixbar(), limits, False), heavy=False, urgent=True))
+        assert urgent[0][0] == "solved" and pool.replaced == 1
+        assert await pool.wait_ready(60) and any(w.lane and w.pid for w in pool._workers)  # (a lane again)
+        await pool.close()
+
     asyncio.run(scenario())
 
 
