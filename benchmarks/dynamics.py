@@ -616,7 +616,7 @@ def case2(repeats: int, quick: bool) -> list[dict]:
     if peers.opensees_available():
         os_grid = QUICK_LARGE_OS if quick else LARGE_OS
         for mass, el, dt in os_grid:
-            fn = functools.partial(opensees_release, el, dt, end, mass=mass, tip_force=force, gamma=0.5, beta=0.25,
+            fn = functools.partial(opensees_release, el, dt, end, mass=mass, tip_force=force,  # (1/2, 1/4)
                                    pre_steps=LARGE_PRE_STEPS)
             try:
                 out, times = _timed(fn, 1 if (mass, el, dt) == os_grid[-1] else repeats, quick)

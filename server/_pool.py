@@ -3,8 +3,8 @@ stalls the other clients (model building and much of a solve run in Python, unde
 
 Each worker (:mod:`server._worker`) loads the compiled kernels once at start, then runs jobs one at a time over a
 pipe. Heavy jobs take at most all workers but one, so light work never queues behind them. Urgent jobs (live edits:
-a pointer waits for each) go first to a free worker, and ``lanes`` extra workers serve only them, so that they never
-queue behind a solve or a sweep either. A job whose client
+a pointer waits for each) go before the other waiting jobs, to one of ``lanes`` extra workers that serve only them
+(any idle worker after :data:`SPILL`), so that they rarely queue behind a solve or a sweep either. A job whose client
 goes away, or that runs past its deadline, has its worker killed and replaced: the pool keeps its size and no
 process is left behind (workers are reaped; a worker also exits when the server's end of its pipe closes). Model
 caches live per worker; jobs with the same key (a session) prefer the worker that ran the last one.

@@ -180,6 +180,17 @@ def _jump_rigid(y: np.ndarray, S: np.ndarray, s0: np.ndarray, c_t: float, c_r: f
 
 
 @njit(cache=True, nogil=True)
+def _node_inertia(y: np.ndarray, S: np.ndarray, s0: np.ndarray, c_t: float, c_r: float, alpha: float,
+                  beta: np.ndarray, body: np.ndarray, sens: bool) -> None:  # pragma: no cover - compiled
+    """A node's inertia: its rigid body's (:func:`_jump_rigid`) where the segment's ``body`` flag is set, else
+    its own Newmark data's (:func:`_jump`)."""
+    if body[0] != 0.0:
+        _jump_rigid(y, S, s0, c_t, c_r, alpha, body, sens)
+    else:
+        _jump(y, S, c_t, c_r, alpha, beta, sens)
+
+
+@njit(cache=True, nogil=True)
 def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.ndarray, beta: np.ndarray,
                  wnode: np.ndarray, inert: np.ndarray, nsteps: np.ndarray, A: np.ndarray, b: np.ndarray,
                  alpha: float, sens: bool, record: bool, qf: float, damp: np.ndarray, stages: np.ndarray,
@@ -276,11 +287,7 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
             y[i] = y0[k, i]
             for j in range(N_STATE):
                 S[i, j] = 1.0 if i == j else 0.0
-        rigid = body[k, 0] != 0.0
-        if rigid:
-            _jump_rigid(y, S, y0[k], ct * wnode[k, 0], cr * wnode[k, 0], alpha, body[k], sens)
-        else:
-            _jump(y, S, ct * wnode[k, 0], cr * wnode[k, 0], alpha, beta[k, 0], sens)
+        _node_inertia(y, S, y0[k], ct * wnode[k, 0], cr * wnode[k, 0], alpha, beta[k, 0], body[k], sens)
         if record:
             for i in range(N_STATE):
                 nodes[k, 0, i] = y[i]
@@ -338,10 +345,8 @@ def flow_dynamic(par: np.ndarray, y0: np.ndarray, aux: np.ndarray, pload: np.nda
                 for st in range(ns):
                     acc += b[st] * ke[st, q]
                 integrals[k, q] += hstep * acc
-            if rigid:
-                _jump_rigid(y, S, y0[k], ct * wnode[k, j + 1], cr * wnode[k, j + 1], alpha, body[k], sens)
-            else:
-                _jump(y, S, ct * wnode[k, j + 1], cr * wnode[k, j + 1], alpha, beta[k, j + 1], sens)
+            _node_inertia(y, S, y0[k], ct * wnode[k, j + 1], cr * wnode[k, j + 1], alpha, beta[k, j + 1], body[k],
+                          sens)
             if record:
                 for i in range(N_STATE):
                     nodes[k, j + 1, i] = y[i]

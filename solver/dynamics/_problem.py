@@ -395,27 +395,25 @@ class DynamicProblem:
         pressure)."""
         if self.par.shape[1] <= 7 or not np.any(self.par[:, 7]):
             return None
+        return self._stage_quadrature() * self.par[:, 7][:, None, None]
+
+    def _stage_quadrature(self) -> np.ndarray:
+        """The Runge-Kutta weights ``du / n b`` of every stage (K, nmax, s), in ``u`` (zero at unused steps)."""
         b = np.asarray(self.tableau.b)
         out = np.zeros((self.K, self.aux.shape[1], len(b)))
         for k in range(self.K):
             n = int(self.nsteps[k])
-            out[k, :n, :] = (self.par[k, 4] / n) * self.par[k, 7] * b[None, :]
+            out[k, :n, :] = (self.par[k, 4] / n) * b[None, :]
         return out
 
     def stage_weights(self) -> np.ndarray:
         """Quadrature weights (K, nmax, s, 3) that turn the stages' elastic ``(m, N, V)`` times their increments
         into strain work (scaled): the Runge-Kutta weights ``du / n b`` times the compliances ``L/EI``, ``L/EA``,
         ``L/(kappa G A)`` (zero at unused steps)."""
-        tab = self.tableau
-        out = np.zeros(self.stage_shape())
-        for k in range(self.K):
-            n = int(self.nsteps[k])
-            hb = (self.par[k, 4] / n) * np.asarray(tab.b)[None, :]  # (1, s)
-            ell = self.par[k, 0]
-            out[k, :n, :, 0] = hb * self.par[k, 1] * self.aux[k, :n, :, 1]
-            out[k, :n, :, 1] = hb * ell * self.par[k, 5]
-            out[k, :n, :, 2] = hb * ell * self.par[k, 6]
-        return out
+        hb = self._stage_quadrature()
+        par = self.par[:, :, None, None]
+        return np.stack([hb * par[:, 1] * self.aux[..., 1], hb * par[:, 0] * par[:, 5], hb * par[:, 0] * par[:, 6]],
+                        axis=-1)
 
     def chord(self, z: np.ndarray, lu: Any, beta: np.ndarray, alpha: float, w: np.ndarray, mass_beta: np.ndarray,
               mass_load: np.ndarray, tol: float, max_iter: int, contraction: float,

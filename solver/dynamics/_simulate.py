@@ -535,9 +535,7 @@ def _set_body_step(dyn: DynamicProblem, b: _Bodies, nm: NewmarkStep) -> None:
     ``theta_k``, ``r_ref`` at ``k``, the ``beta`` of the rotation and of the reference point, and the angular
     velocity as ``omega_0 + omega_1 (theta - theta_k)`` (Newmark's velocity update)."""
     flag = dyn.body[:, 0] != 0.0
-    c1 = 2.0 / (nm.a2 * nm.dt)
-    c2 = 1.0 / nm.a2 - 1.0
-    w0 = b.omega + nm.dt * (1.0 - nm.a1) * b.alpha + nm.dt * nm.a1 * (-c1 * b.omega - c2 * b.alpha)
+    w0, _ = nm.update(b.theta, b.theta, b.omega, b.alpha)  # (the velocity at theta = theta_k)
     data = np.column_stack([b.theta, b.ref, nm.beta(b.omega, b.alpha), nm.beta(b.v_ref, b.a_ref), w0,
                             np.full(dyn.K, nm.dt * nm.a1 * nm.c0)])
     dyn.body[flag, 4:] = data[flag]
@@ -718,26 +716,35 @@ def _initial_accelerations(st: _Setup, q: np.ndarray) -> tuple[np.ndarray, np.nd
             for c, f in enumerate(("Fx", "Fy")):
                 v = float(fns[f](0.0)) if f in fns else getattr(ld, f)
                 d[c] += sign * (v or 0.0) * fu
+        ends, at, mass = _joint_masses(st, ji)
         if spec.dynamics.preload:  # a point mass's weight is a load of the run, not of the preloaded state
-            for n, jm in enumerate(dyn.masses):
-                if (model.links[jm.link].start if jm.end == 0 else model.links[jm.link].end) == ji:
-                    d += st.mass_weight[n]
-        if not d.any() or any(ln.index in dyn.rigid and ji in (ln.start, ln.end) for ln in model.links):
+            for n in at:
+                d += st.mass_weight[n]
+        if not d.any() or _at_rigid_body(st, ji) or mass <= 0.0:
             continue  # (at a rigid body's end the released force moves the whole body: left out, as moments)
-        ends = [(int(dyn.first[ln.index]), 0) for ln in model.links if ln.start == ji] + [
-            (int(dyn.last[ln.index]), int(dyn.nsteps[dyn.last[ln.index]])) for ln in model.links if ln.end == ji]
-        m_nodes = sum(float(dyn.par[k, 0] * dyn.inert[k, 0] * dyn.wnode[k, j]) for k, j in ends)
-        m_joint = sum(jm.mass for jm in dyn.masses if model.links[jm.link].start == ji and jm.end == 0
-                      or model.links[jm.link].end == ji and jm.end == 1)
-        if m_nodes + m_joint <= 0.0:
-            continue
-        a = d / (m_nodes + m_joint)
         for k, j in ends:
-            acc[k, j, :2] += a
-        for n, jm in enumerate(dyn.masses):
-            if (model.links[jm.link].start if jm.end == 0 else model.links[jm.link].end) == ji:
-                mass_a[n] += a
+            acc[k, j, :2] += d / mass
+        for n in at:
+            mass_a[n] += d / mass
     return acc, mass_a
+
+
+def _joint_masses(st: _Setup, ji: int) -> tuple[list[tuple[int, int]], list[int], float]:
+    """The masses at joint ``ji`` that move together: the link end nodes there ``(segment, node)``, the point
+    masses there (indices into ``dyn.masses``) and their total mass (scaled)."""
+    dyn, model = st.dyn, st.model
+    ends = [(int(dyn.first[ln.index]), 0) for ln in model.links if ln.start == ji] + [
+        (int(dyn.last[ln.index]), int(dyn.nsteps[dyn.last[ln.index]])) for ln in model.links if ln.end == ji]
+    at = [n for n, jm in enumerate(dyn.masses)
+          if (model.links[jm.link].start if jm.end == 0 else model.links[jm.link].end) == ji]
+    mass = sum(float(dyn.par[k, 0] * dyn.inert[k, 0] * dyn.wnode[k, j]) for k, j in ends) + sum(
+        dyn.masses[n].mass for n in at)
+    return ends, at, mass
+
+
+def _at_rigid_body(st: _Setup, ji: int) -> bool:
+    """Whether a rigid link ends at joint ``ji``."""
+    return any(ln.index in st.dyn.rigid and ji in (ln.start, ln.end) for ln in st.model.links)
 
 
 def _pressure_start(st: _Setup, q: np.ndarray, acc: np.ndarray, mass_a: np.ndarray) -> None:
@@ -751,25 +758,17 @@ def _pressure_start(st: _Setup, q: np.ndarray, acc: np.ndarray, mass_a: np.ndarr
         n = int(dyn.nsteps[seg])
         acc[seg, :n + 1, :2] += press[seg] * normal[seg, :n + 1] / dyn.inert[seg, 0]
     for ji, joint in enumerate(spec.joints):
-        ends = [(int(dyn.first[ln.index]), 0) for ln in model.links if ln.start == ji] + [
-            (int(dyn.last[ln.index]), int(dyn.nsteps[dyn.last[ln.index]])) for ln in model.links if ln.end == ji]
+        ends, at, mass = _joint_masses(st, ji)
         if not any(press[k] for k, _ in ends):
             continue
-        at = [n for n, jm in enumerate(dyn.masses)
-              if (model.links[jm.link].start if jm.end == 0 else model.links[jm.link].end) == ji]
         for k, j in ends:  # (undo the per-node share: the joint's masses move together)
             if press[k] and dyn.inert[k, 0] > 0.0:
                 acc[k, j, :2] -= press[k] * normal[k, j] / dyn.inert[k, 0]
         held = any((ln.index, e) in st.prescribed_ends for ln in model.links for e, jj in ((0, ln.start), (1, ln.end))
                    if jj == ji)
-        if joint.ground is not None or held or any(ln.index in dyn.rigid and ji in (ln.start, ln.end)
-                                                   for ln in model.links):
+        if joint.ground is not None or held or _at_rigid_body(st, ji) or mass <= 0.0:
             continue  # (held, or moved with a rigid body's whole mass: left out, as a released force there)
         force = sum((dyn.par[k, 0] * dyn.wnode[k, j] * press[k] * normal[k, j] for k, j in ends), np.zeros(2))
-        mass = sum(float(dyn.par[k, 0] * dyn.inert[k, 0] * dyn.wnode[k, j]) for k, j in ends) + sum(
-            dyn.masses[n].mass for n in at)
-        if mass <= 0.0:
-            continue
         for k, j in ends:
             acc[k, j, :2] += force / mass
         for n in at:
